@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ import pytest
 
 from pavedem.errors import EngineMissingError, RunFailedError
 from pavedem.yade_scripts import run_yade_job
-from pavedem.yade_scripts.reader import read_csv, read_json
+from pavedem.yade_scripts.reader import job_wall_s, read_csv, read_json, read_records
 from pavedem.yade_scripts.runner import run_job
 from pavedem.yade_scripts.writer import write_job
 
@@ -78,11 +79,20 @@ def test_killed_run_resumes_to_the_same_results(tmp_path):
     params = {"n_spheres": 16, "n_steps": 60000, "damping": 0.05}
     ref = run_yade_job("settle", params, tmp_path / "ref", seed=7)
     write_job(tmp_path / "cut", "settle", params, seed=7, checkpoint_interval_s=0.05)
+    t0 = time.time()
     killed = run_job(tmp_path / "cut", kill_on_record="checkpoint")
+    t1 = time.time()
     assert killed.returncode != 0 and killed.of_kind("checkpoint")
     assert not (tmp_path / "cut" / "summary.json").exists()
+    time.sleep(1.0)  # a pause between the processes, which the job's wall time must not count
+    t2 = time.time()
     resumed = run_job(tmp_path / "cut")
+    t3 = time.time()
     assert resumed.of_kind("resumed")[0]["iter"] > 0
+    # the job's wall time is both processes' (not the last one's alone), without the pause
+    records = read_records(tmp_path / "cut")
+    last_process_s = [r for r in records if r["kind"] == "done"][-1]["wall_s_job"]
+    assert last_process_s < job_wall_s(records) <= (t1 - t0) + (t3 - t2)
     a, b = read_csv(tmp_path / "ref", "positions.csv"), read_csv(tmp_path / "cut", "positions.csv")
     for col in ("x_m", "y_m", "z_m"):
         np.testing.assert_allclose(b[col], a[col], rtol=0, atol=1e-12)

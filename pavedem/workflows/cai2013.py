@@ -15,7 +15,7 @@ from pavedem.config.validation import CaseInputError, StrictModel, validate_mode
 from pavedem.errors import InputError, OutputUnreadableError
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
 from pavedem.workflows.steps import STEP_TIME_LIMIT_S, execution_option, yade_step
-from pavedem.yade_scripts.reader import read_csv, read_json
+from pavedem.yade_scripts.reader import job_wall_s, read_csv, read_json
 
 __all__ = ["CsrTest", "CaiCsr", "csr_test", "time_factor", "csr_params", "read_csr", "peak_of", "dilation_of",
            "power_law_fit", "inertia_bound", "make_from_run", "STRENGTHS"]
@@ -278,7 +278,7 @@ class CaiCsr:
             name = f"seed-{seed}/{strength}/rate-{rate:g}"
             params = csr_params(self.case, test, rate, strength, spec_dir / "bodies.npz")
             res = yade_step(run.path, name, "uniaxial_csr", params, seed=seed, timeout_s=self.timeout_s, progress=bars)
-            wall = next((r.get("wall_s_job") for r in res.records if r.get("kind") == "done"), None)
+            wall = job_wall_s(res.records)
             if self.progress and not bars:
                 print(f"{name}: done ({wall or 0:.0f} s)", flush=True)
             return self._one(seed, strength, rate, test, read_csr(res.run_dir), wall or 0.0, solid)

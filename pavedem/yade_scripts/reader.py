@@ -10,7 +10,7 @@ import numpy as np
 
 from pavedem.errors import OutputUnreadableError
 
-__all__ = ["read_json", "read_csv", "read_records"]
+__all__ = ["read_json", "read_csv", "read_records", "job_wall_s"]
 
 
 def read_json(run_dir, name: str) -> dict:
@@ -56,3 +56,32 @@ def read_records(run_dir) -> list:
     if not path.exists():
         return []
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def job_wall_s(records: list) -> float | None:
+    """Wall time of a YADE job in s, summed over the processes that ran it (None if it never ran).
+
+    A job resumed from a checkpoint runs in several processes; each appends to the same
+    ``progress.jsonl`` and a resumed one starts with a ``resumed`` record. A process's share is
+    its ``done`` record's ``wall_s_job`` if it has one, else the span of its records' ``wall_s``
+    (last minus first; the engine's start-up before the first record is not counted). The
+    ``done`` record alone would give only the last process's time. Steps redone after a resume
+    (those past the checkpoint it resumed from) count twice: this is the time spent.
+    """
+    segments, current = [], []
+    for rec in records:
+        if rec.get("kind") == "resumed" and current:
+            segments.append(current)
+            current = []
+        current.append(rec)
+    if current:
+        segments.append(current)
+    total = 0.0
+    for seg in segments:
+        done = [r for r in seg if r.get("kind") == "done" and "wall_s_job" in r]
+        stamps = [float(r["wall_s"]) for r in seg if "wall_s" in r]
+        if done:
+            total += float(done[-1]["wall_s_job"])
+        elif stamps:
+            total += max(stamps) - min(stamps)
+    return total if segments else None
