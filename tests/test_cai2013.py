@@ -188,6 +188,11 @@ def test_platens_reach_the_final_strain_and_records_are_consistent(tiny_study):
                                                           / bonds)
         # compression carried by both platens
         assert rec["axial_stress_pa"][-1] > 0 and rec["top_stress_pa"][-1] > 0 and rec["bottom_stress_pa"][-1] > 0
+        # the mid-height band bulges under compression, and while no bond has broken its radial expansion
+        # stays below the axial shortening (Poisson's ratio under 1; drifting floaters would read far more)
+        intact = (rec["total_break_pct"] == 0) & (rec["axial_strain"] > 0)
+        assert np.any(intact) and np.all(rec["radial_strain"][1:] <= 0)
+        assert np.all(-rec["radial_strain"][intact] < rec["axial_strain"][intact])
 
 
 def test_study_writes_figures_tables_and_report(tiny_study):
@@ -196,8 +201,15 @@ def test_study_writes_figures_tables_and_report(tiny_study):
                  "stress_radial_strain_normal.png", "breakage_normal.png", "breakage_positions_normal.png",
                  "breaks_normal_seed-3_rate-0.005.vtu", "curves_normal_seed-3_rate-0.0005.csv"):
         assert (run.path / name).is_file(), name
+    assert (run.path / "volumetric_strain_normal.png").is_file()
     text = (run.path / "report.md").read_text()
     assert "3.19 MPa" in text and "0.325" in text and "Radial strain" in text and "inertia bound" in text
+    # the specimen's shortfalls are stated: the floater pass's leftovers, particles touching nothing at loading
+    floaters = summary["floater_pass"][0]
+    assert f"{floaters['remaining_floaters']} after {floaters['rounds']} rounds" in text
+    assert "touch no other particle" in text and summary["radial_strain_valid"]
+    assert all(r["equilibrium_reached"] for r in summary["runs"]) and "| NOT reached" not in text
+    assert all(p["peak_stress_sd_pa"] is None for p in summary["by_strength"]["normal"]["per_rate"])  # one seed
     assert all(0 < r["inertia_bound_ratio"] < 1 for r in summary["runs"])  # rho c v / 2 of a quasi-static run
     fit = summary["by_strength"]["normal"]["fit"]
     per_rate = summary["by_strength"]["normal"]["per_rate"]

@@ -7,6 +7,7 @@ import pytest
 
 from pavedem.cli import main
 from pavedem.config import load_case
+from pavedem.report.cai2013 import strain_levels
 from pavedem.workflows.cai2013 import (csr_params, csr_test, dilation_of, inertia_bound, peak_of, power_law_fit,
                                       time_factor)
 from pavedem.yade_scripts.runtime.jobs.uniaxial_csr import lateral_extent_m
@@ -15,6 +16,8 @@ from pavedem.yade_scripts.runtime.jobs.uniaxial_csr import lateral_extent_m
 @pytest.mark.parametrize("args, field", [
     (["--rates", "0,0.0005"], "--rates"),
     (["--rates", "-0.005"], "--rates"),
+    (["--rates", "0.005,0.005"], "--rates"),  # the same rate twice would run twice into one step directory
+    (["--rates", "inf"], "--rates"),
     (["--final-strain", "0"], "--final-strain"),
     (["--final-strain", "0.6"], "--final-strain"),
     (["--strength", "lognormal"], "--strength"),
@@ -97,3 +100,29 @@ def test_inertia_bound_of_a_linear_ramp():
     assert bound["wave_speed_m_s"] == pytest.approx(1000.0)
     assert bound["inertia_bound_pa"] == pytest.approx(5000.0)
     assert bound["inertia_bound_ratio"] == pytest.approx(5000.0 / 1e7)
+
+
+def test_lateral_extent_leaves_out_particles_that_touch_nothing():
+    """Unbonded floaters drift off the free surface at constant speed; they must not read as bulging."""
+    rng = np.random.default_rng(1)
+    angles = rng.uniform(0, 2 * np.pi, 400)
+    big_r, r = 0.02, 0.002
+    ring = np.column_stack([big_r * np.cos(angles), big_r * np.sin(angles), rng.uniform(0.04, 0.06, 400)])
+    # one drifting particle in every sector, 10 mm outside the ring
+    phi = (np.arange(12) + 0.5) * 2 * np.pi / 12
+    free = np.column_stack([(big_r + 0.01) * np.cos(phi), (big_r + 0.01) * np.sin(phi), np.full(12, 0.05)])
+    pos = np.vstack([ring, free])
+    rad = np.full(len(pos), r)
+    attached = np.r_[np.ones(len(ring), bool), np.zeros(len(free), bool)]
+    alone, n_alone = lateral_extent_m(ring, rad[:len(ring)], 0.04, 0.06)
+    with_free, n = lateral_extent_m(pos, rad, 0.04, 0.06, attached=attached)
+    assert with_free == alone and n == n_alone == len(ring)
+    counted, _ = lateral_extent_m(pos, rad, 0.04, 0.06)  # counting them: the ring seems 10 mm wider
+    assert counted == pytest.approx(big_r + 0.01 + r, rel=1e-2)
+
+
+def test_front_view_strain_levels_follow_the_final_strain():
+    assert strain_levels(0.05) == (0.005, 0.01, 0.02, 0.05)
+    assert strain_levels(0.1) == (0.005, 0.01, 0.02, 0.05, 0.1)
+    assert strain_levels(0.01) == (0.005, 0.01)
+    assert strain_levels(0.003) == (0.003,)

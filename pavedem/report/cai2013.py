@@ -8,10 +8,16 @@ from pavedem.analysis.atomic import atomic_write_json, save_png
 from pavedem.yade_scripts.runtime.files import atomic_write_bytes, atomic_write_text, write_csv
 from pavedem.report.figures import pyplot
 
-__all__ = ["write_outputs", "STRAIN_LEVELS"]
+__all__ = ["write_outputs", "STRAIN_LEVELS", "strain_levels"]
 
 # breakage positions are shown by the axial strain at which the bond broke (the paper's 0.5 % and 1 %)
 STRAIN_LEVELS = (0.005, 0.01, 0.02, 0.05)
+
+
+def strain_levels(final_strain: float) -> tuple:
+    """The front view's strain levels: those of STRAIN_LEVELS below the final strain, then the final strain."""
+    below = tuple(e for e in STRAIN_LEVELS if e < final_strain * (1 - 1e-9))
+    return below + (float(final_strain),)
 _COLORS = {0: "tab:red", 1: "tab:blue", 2: "tab:green", 3: "tab:purple", 4: "tab:orange"}
 
 
@@ -29,7 +35,8 @@ def _tables(run, results) -> None:
         write_csv(run.path / f"breaks_{_tag(r)}.csv", keys, rows)
     cols = ["strength", "seed", "rate_1_s", "time_factor", "peak_stress_pa", "strain_at_peak", "peaked",
             "dilation_onset_strain", "volume_recovered_strain", "total_break_pct_final", "fraction_quasi_static",
-            "inertia_bound_pa", "inertia_bound_ratio", "n_steps", "wall_time_s"]
+            "inertia_bound_pa", "inertia_bound_ratio", "breaks_before_loading", "equilibrium_reached",
+            "radial_method_version", "n_steps", "wall_time_s"]
     write_csv(run.path / "peaks.csv", cols, [[r[c] for c in cols] for r in results])
 
 
@@ -58,6 +65,24 @@ def _curves(run, results, strength, x_key, fname, xlabel, mirror_radial=False) -
     save_png(fig, run.path / f"{fname}_{strength}.png")
 
 
+def _volumetric(run, results, strength) -> None:
+    """Volumetric strain against axial strain (compression positive; dilation where it falls)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for k, rate, rows in _by_rate(results, strength):
+        for j, r in enumerate(rows):
+            rec = r["out"]["records"]
+            ax.plot(100 * rec["axial_strain"], 100 * rec["volumetric_strain"], color=_COLORS[k % 5],
+                    lw=1.5 if j == 0 else 0.7, label=f"{rate:g} 1/s" if j == 0 else None)
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("axial strain (%)")
+    ax.set_ylabel("volumetric strain (%), compression positive")
+    ax.set_title(f"Volumetric strain, {strength} bond strengths")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    save_png(fig, run.path / f"volumetric_strain_{strength}.png")
+
+
 def _breakage(run, results, strength) -> None:
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 4), sharey=True)
@@ -76,7 +101,7 @@ def _breakage(run, results, strength) -> None:
     save_png(fig, run.path / f"breakage_{strength}.png")
 
 
-def _front_view(run, results, strength) -> None:
+def _front_view(run, results, strength, final_strain) -> None:
     """Front view (x-z) of the breakage positions of the first seed, as in the paper's figures.
 
     One row per rate, one column per strain level: each panel shows every bond broken by
@@ -84,7 +109,7 @@ def _front_view(run, results, strength) -> None:
     """
     plt = pyplot()
     groups = _by_rate(results, strength)
-    levels = STRAIN_LEVELS
+    levels = strain_levels(final_strain)
     fig, axes = plt.subplots(len(groups), len(levels), figsize=(2.6 * len(levels), 4.6 * len(groups)),
                              squeeze=False, sharex=True, sharey=True)
     for row, (k, rate, rows) in zip(axes, groups):
@@ -102,7 +127,8 @@ def _front_view(run, results, strength) -> None:
         row[0].set_ylabel("z (mm)")
     for ax in axes[-1]:
         ax.set_xlabel("x (mm)")
-    fig.suptitle(f"Broken bonds by axial strain ({strength} strengths; grey: broken at the previous level)",
+    fig.suptitle(f"Broken bonds by axial strain ({strength} strengths, seed {groups[0][2][0]['seed']}; grey: broken "
+                 "at the previous level)",
                  fontsize=9)
     save_png(fig, run.path / f"breakage_positions_{strength}.png")
 
@@ -149,15 +175,70 @@ def _fmt(v, scale=1.0, digits=3):
     return "n/a" if v is None else f"{v * scale:.{digits}g}"
 
 
+def _span(values, fmt: str) -> str:
+    lo, hi = fmt.format(min(values)), fmt.format(max(values))
+    return lo if lo == hi else f"{lo}-{hi}"
+
+
+def _rises(flag) -> str:
+    return "n/a (one rate)" if flag is None else ("yes" if flag else "NO")
+
+
+def _floater_lines(summary) -> list:
+    """The floater pass per seed: its target of 4 contacts reached or not, and what was left."""
+    lines = []
+    for f in summary.get("floater_pass", []):
+        if "remaining_floaters" not in f:
+            continue
+        lines.append(f"Floater pass (seed {f['seed']}): {f['initial_floaters']} particles below the minimum contacts "
+                     f"at its start, {f['remaining_floaters']} after {f['rounds']} rounds"
+                     + (" (the target of every particle at >= 4 contacts was NOT reached)" if f["remaining_floaters"]
+                        else "") + f"; radii grown by up to {100 * f['max_radius_growth']:.1f} % (wall contacts count "
+                     f"towards the minimum), coordination {f['mean_coordination_at_end']:.2f} at its end; "
+                     f"{f.get('particles_below_min_contacts')} particles below the minimum in the finished specimen.")
+    runs = [r for r in summary["runs"] if r.get("free_particles_at_start") is not None]
+    for seed in sorted({r["seed"] for r in runs}):
+        free = [r["free_particles_at_start"] for r in runs if r["seed"] == seed]
+        coord = [r["mean_coordination_at_start"] for r in runs if r["seed"] == seed]
+        lines.append(f"At the start of loading (seed {seed}, after bonding and equilibration, over its "
+                     f"{len(free)} runs): {_span(free, '{:d}')} particles touch no other particle (they carry no "
+                     f"load), coordination {_span(coord, '{:.2f}')}.")
+    return [" ".join(lines), ""] if lines else []
+
+
+def _radial_warning(summary) -> list:
+    old = [r for r in summary["runs"] if r["radial_method_version"] < 2]
+    if not old:
+        return []
+    names = ", ".join(f"{r['strength']} seed {r['seed']} rate {r['rate_1_s']:g}" for r in old)
+    return ["", f"**Radial strain, volumetric strain and dilation of {names} are NOT valid**: those steps were run "
+                "by an earlier version whose lateral extent counted particles that touch nothing (unbonded "
+                "floaters drifting off the free surface), so their radius grows with time whatever the specimen "
+                "does. Their axial stress, peaks and bond breakage are not affected. Rerun those steps (a new "
+                "run directory) to measure them."]
+
+
+def _failing_runs(summary) -> str:
+    low = [r for r in summary["runs"] if r["fraction_quasi_static"] < 1.0]
+    if not low:
+        return ""
+    return " Runs with failing records: " + ", ".join(
+        f"{r['strength']} seed {r['seed']} rate {r['rate_1_s']:g} ({100 * (1 - r['fraction_quasi_static']):.0f} % "
+        "of records)" for r in low) + "."
+
+
 def _report_md(summary, test, specimens) -> str:
     lab = summary["lab"]
-    lines = [f"# cai2013-csr: uniaxial constant-strain-rate compression ({summary['preset'] or 'quick'} preset)", "",
+    sr = summary["strength_rate"]
+    preset = f"{summary['preset']} preset" if summary["preset"] else "the case's own parameters"
+    lines = [f"# cai2013-csr: uniaxial constant-strain-rate compression ({preset})", "",
              "Cai, McDowell and Airey (2013), Granular Matter 15. Lab figures from the case file: peak stress "
              f"sigma0 = {lab['sigma0_pa'] / 1e6:g} MPa at {lab['rate0_1_s']:g} 1/s, exponent n = {lab['exponent']:g}.",
              "", "## Specimen", "",
              f"{summary['particles']} spheres (paper: about 6,000 at full size); mean coordination "
-             f"{summary['mean_coordination']:.2f} (paper 5.5; particle-particle contacts after the floater pass); "
-             f"solid fraction {100 * summary['solid_fraction']:.1f} % (paper 70 %).", "",
+             f"{summary['mean_coordination']:.2f} (paper 5.5; particle-particle contacts of the finished specimen, "
+             f"after the floater pass and the final re-equilibration); solid fraction "
+             f"{100 * summary['solid_fraction']:.1f} % (paper 70 %).", ""] + _floater_lines(summary) + [
              "| class (mm) | radius (mm) | count by Eq. 1 | built |", "|---|---|---|---|"]
     for c in specimens[0].get("classes", []):
         lines.append(f"| {c['lower_mm']:g}-{c['upper_mm']:g} | {c['radius_mm']:.3g} | {c['count_eq1']} | "
@@ -166,20 +247,22 @@ def _report_md(summary, test, specimens) -> str:
     close = []
     for strength, s in summary["by_strength"].items():
         lines += [f"### {strength} bond strengths", "",
-                  "| rate (1/s) | time factor F | DEM peak (MPa) | sd over seeds | strain at peak (%) | peaked | "
-                  "lab (MPa) | DEM / lab |", "|---|---|---|---|---|---|---|---|"]
+                  "| rate (1/s) | time factor F | DEM peak (MPa) | sd over seeds (MPa) | strain at peak (%) | "
+                  "its sd (%) | peaked | lab (MPa) | DEM / lab |", "|---|---|---|---|---|---|---|---|---|"]
         for p in s["per_rate"]:
             lines.append(f"| {p['rate_1_s']:g} | {p['time_factor']:.4g} | {p['peak_stress_pa'] / 1e6:.3f} | "
-                         f"{p['peak_stress_sd_pa'] / 1e6:.3f} | {100 * p['strain_at_peak']:.2f} | "
+                         f"{_fmt(p['peak_stress_sd_pa'], 1e-6)} | {100 * p['strain_at_peak']:.2f} | "
+                         f"{_fmt(p['strain_at_peak_sd'], 100)} | "
                          f"{'yes' if p['peaked_all'] else 'no (still rising at the final strain)'} | "
                          f"{p['lab_peak_pa'] / 1e6:.3f} | {p['ratio_to_lab']:.2f} |")
         fit = s["fit"]
         lines += ["", f"Log-log fit: sigma0 = {_fmt(fit['sigma0_pa'], 1e-6)} MPa at {lab['rate0_1_s']:g} 1/s, "
                       f"n = {_fmt(fit['exponent'])} (R2 {_fmt(fit['r2'])}); lab n = {lab['exponent']:g}. "
-                      f"Peak rises with rate: {'yes' if s['peak_rises_with_rate'] else 'NO'}.", ""]
+                      f"Peak rises with rate: {_rises(s['peak_rises_with_rate'])}.", ""]
         if len(s["exponent_per_seed"]) > 1:
             e = np.asarray(s["exponent_per_seed"])
-            lines += [f"Exponent over {len(e)} seeds: mean {e.mean():.3f}, sd {e.std():.3f}.", ""]
+            lines += [f"Exponent over {len(e)} seeds: mean {e.mean():.3f}, sample sd {e.std(ddof=1):.3f} "
+                      "(sd columns: sample standard deviation over the seeds).", ""]
         at0 = [p for p in s["per_rate"] if abs(p["rate_1_s"] - lab["rate0_1_s"]) < 1e-12]
         if at0:
             close.append(f"{strength}: peak at {lab['rate0_1_s']:g} 1/s is {at0[0]['peak_stress_pa'] / 1e6:.3f} MPa "
@@ -197,41 +280,49 @@ def _report_md(summary, test, specimens) -> str:
         "calibrated here. Where the figures above differ from the lab's by more than about 10 %, reaching them "
         "(specimen size, Km/Kk/Cm/Ck, bond strengths, density scaling, time factor) is left to the user.", "",
         "## Runs and quasi-static checks", "",
-        "| strength | seed | rate (1/s) | steps | wall (s) | quasi-static records | inertia bound (% of peak) | "
-        "dilation onset (%) | volume back at (%) | total breakage at end (%) |",
-        "|---|---|---|---|---|---|---|---|---|---|"]
+        "| strength | seed | rate (1/s) | steps | wall (s) | equilibrium before loading | bonds broken before "
+        "loading | quasi-static records | inertia bound (% of peak) | dilation onset (%) | volume back at (%) | "
+        "total breakage at end (%) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["runs"]:
         lines.append(f"| {r['strength']} | {r['seed']} | {r['rate_1_s']:g} | {r['n_steps']} | {r['wall_time_s']} | "
+                     f"{'reached' if r['equilibrium_reached'] else 'NOT reached'} "
+                     f"(unbalanced {r['equilibrate_unbalanced_force']:.3g}) | {r['breaks_before_loading']} | "
                      f"{100 * r['fraction_quasi_static']:.0f} % | {_fmt(r.get('inertia_bound_ratio'), 100)} | "
                      f"{_fmt(r['dilation_onset_strain'], 100)} | "
                      f"{_fmt(r['volume_recovered_strain'], 100)} | {r['total_break_pct_final']:.1f} |")
-    lines += ["", f"YADE wall time of the specimen(s) and tests: {summary['engine_wall_time_s']} s "
-                  f"({summary['particles']} spheres, one core)."]
+    lines += _radial_warning(summary)
+    lines += ["", f"YADE wall time of the specimen(s) and tests, summed over the engine steps (each a single-threaded "
+                  f"process; a resumed step counts every process that ran it): {summary['engine_wall_time_s']} s "
+                  f"({summary['particles']} spheres)."]
     qs_min = summary["all_quasi_static_fraction_min"]
     lines += ["", f"Quasi-static checks per record: platen force imbalance <= {test.reaction_tolerance:g}, YADE's "
                   f"unbalanced-force ratio <= {test.unbalanced_tolerance:g}, kinetic energy / platen work <= "
                   f"{test.kinetic_energy_tolerance:g}. Lowest share of passing records: {100 * qs_min:.0f} %"
                   + (" - the run is NOT quasi-static throughout: slow the DEM loading (smaller speed_factor or "
-                     "density_scaling) before trusting the peaks." if qs_min < 0.9 else "."), "",
+                     "density_scaling) before trusting the peaks." if qs_min < 0.9 else ".")
+                  + _failing_runs(summary), "",
               "## Method and assumptions", "",
               f"- Time scaling `{test.time_scaling}` (McDowell et al. 2009): lab rate r is modelled at the platen "
               "rate r F with the Burgers viscosities divided by F; the table gives F per rate. Bond strengths scale "
-              f"with the lab rate, (r / {lab['rate0_1_s']:g})^{lab['exponent']:g}.",
+              f"with the lab rate, (r / {sr['rate0_1_s']:g})^{sr['exponent']:g}.",
               f"- Density scaling x{test.density_scaling:g}, local damping {test.damping:g}, no gravity; "
               f"viscous step <= {test.visc_eps:g} of the fastest Burgers time constant.",
               "- Axial stress: mean of the top and bottom platen forces over the mould cross-section pi R^2 "
               "(engineering stress); axial strain: platen approach over the height at the start of loading.",
-              f"- Radial strain: particles centred within {test.mid_band_fraction:g} H around mid-height; their outer "
-              "edges max(rho + r) per 12 azimuthal sectors about the band's centroid, median over the sectors "
-              "(robust to a few particles spalling off the free surface); "
+              f"- Radial strain: particles centred within {test.mid_band_fraction:g} H around mid-height that touch "
+              "another particle; their outer edges max(rho + r) per 12 azimuthal sectors about the band's centroid, "
+              "median over the sectors. Particles without a contact are left out: with no lateral wall and no "
+              "gravity they drift off at the speed they had and would read as bulging. "
               "eps_r = -(R - R0) / R0 (compression positive, so expansion is negative); eps_v = eps_a + 2 eps_r.",
               "- Onset of dilation: strain at the maximum of eps_v; 'volume back at' is where eps_v returns to 0, "
               "i.e. |eps_r| = eps_a / 2 (the lab's criterion).",
               f"- Preparation (paper's steps 1-5): the specimen job's growth, radius reduction and floater pass; "
               f"then all contacts bonded, no lateral wall, platens backed off to {test.release_stress_pa:g} Pa and "
               "equilibrated with the Burgers viscous flow held (the contacts are their Maxwell springs Km), so that "
-              "every rate and time-scaling factor starts loading from the same state; bonds broken in that "
-              "equilibration are not counted in the breakage percentages.",
+              "the start of loading does not depend on the time-scaling factor through the viscosities. The bond "
+              "strengths do depend on the rate (the power law above), so the bonds that break in that "
+              "equilibration differ per rate (runs table); they are not counted in the breakage percentages.",
               "- Time scaling by F with the masses / F^2 is exactly the same computation (tested bit for bit); "
               "without mass scaling the schemes differ by inertia only, bounded by rho c v / 2 in stress "
               "(rho the bulk density, c = sqrt(E_t / rho) with E_t the curve's largest slope, v the platen closing "
@@ -240,6 +331,7 @@ def _report_md(summary, test, specimens) -> str:
               "## Files", "",
               "`peaks.csv`, `curves_<strength>_seed-<s>_rate-<r>.csv`, `breaks_*.csv` and `breaks_*.vtu` "
               "(ParaView points with the strain at break), `stress_strain_*.png`, `stress_radial_strain_*.png`, "
+              "`volumetric_strain_*.png`, "
               "`breakage_*.png`, `breakage_positions_*.png` (front view, coloured by strain level), "
               "`peak_vs_rate.png`, `summary.json`.", ""]
     return "\n".join(lines)
@@ -253,7 +345,8 @@ def write_outputs(run, test, specimens, results, summary) -> None:
         _curves(run, results, strength, "axial_strain", "stress_radial_strain",
                 "strain (%): axial (solid), radial (dashed)", mirror_radial=True)
         _breakage(run, results, strength)
-        _front_view(run, results, strength)
+        _volumetric(run, results, strength)
+        _front_view(run, results, strength, test.final_strain)
     for r in results:
         _vtk(run, r)
     _peak_fit(run, summary, test)

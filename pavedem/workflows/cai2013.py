@@ -18,7 +18,7 @@ from pavedem.workflows.steps import STEP_TIME_LIMIT_S, execution_option, yade_st
 from pavedem.yade_scripts.reader import job_wall_s, read_csv, read_json
 
 __all__ = ["CsrTest", "CaiCsr", "csr_test", "time_factor", "csr_params", "read_csr", "peak_of", "dilation_of",
-           "power_law_fit", "inertia_bound", "make_from_run", "STRENGTHS"]
+           "power_law_fit", "inertia_bound", "make_from_run", "strength_rate_law", "STRENGTHS"]
 
 STRENGTHS = ("normal", "weibull")
 
@@ -65,6 +65,8 @@ class CsrTest(StrictModel):
         bad = [r for r in rates if not (r > 0 and math.isfinite(r))]
         if bad:
             raise ValueError(f"positive strain rates (1/s); got {bad}")
+        if len(set(rates)) != len(rates):
+            raise ValueError(f"distinct strain rates (each runs once per strength and seed); got {rates}")
         return rates
 
 
@@ -92,6 +94,14 @@ def time_factor(test: CsrTest, rate_1_s: float) -> float:
         return test.speed_factor
     ref = test.reference_rate_1_s or max(test.rates_1_s)
     return test.speed_factor * ref / rate_1_s
+
+
+def strength_rate_law(case, test: CsrTest) -> dict:
+    """The power law the bond strengths follow, ``(r / rate0)^exponent``: the case's
+    ``contacts.strength_rate`` if it sets one, else the lab's (``test.lab_rate0_1_s``, ``test.lab_exponent``)."""
+    job = case.contacts.to_job()
+    sr = job.get("strength_rate") or {"rate0_1_s": test.lab_rate0_1_s, "exponent": test.lab_exponent}
+    return {"rate0_1_s": float(sr["rate0_1_s"]), "exponent": float(sr["exponent"])}
 
 
 def _contacts(case, test: CsrTest, rate_1_s: float, strength: str) -> dict:
@@ -232,8 +242,10 @@ class CaiCsr:
             raise InputError("--workers", self.workers, "an integer >= 1")
         if self.strength is not None and self.strength not in STRENGTHS + ("both",):
             raise InputError("--strength", self.strength, "normal, weibull or both")
-        if self.rates_1_s is not None and any(not (r > 0) for r in self.rates_1_s):
+        if self.rates_1_s is not None and any(not (r > 0 and math.isfinite(r)) for r in self.rates_1_s):
             raise InputError("--rates", list(self.rates_1_s), "positive strain rates in 1/s")
+        if self.rates_1_s is not None and len(set(self.rates_1_s)) != len(self.rates_1_s):
+            raise InputError("--rates", list(self.rates_1_s), "distinct strain rates (each given once)")
         if self.final_strain is not None and not (0 < self.final_strain <= 0.5):
             raise InputError("--final-strain", self.final_strain, "an axial strain in (0, 0.5]")
         return csr_test(self.case, self.rates_1_s, self.final_strain)
@@ -292,13 +304,27 @@ class CaiCsr:
     def _one(seed, strength, rate, test, out, wall_s, solid_fraction) -> dict:
         rec, summ = out["records"], out["summary"]
         density = summ.get("particle_density_kg_m3", 2650.0 * test.density_scaling) * solid_fraction
+        eq, start = summ["equilibrate"], summ["start"]
         return {"seed": seed, "strength": strength, "rate_1_s": rate, "time_factor": time_factor(test, rate),
                 **peak_of(rec["axial_strain"], rec["axial_stress_pa"]),
                 **inertia_bound(rec["axial_strain"], rec["axial_stress_pa"], summ["platen_speed_m_s"], density),
                 **dilation_of(rec["axial_strain"], rec["volumetric_strain"]),
                 "total_break_pct_final": float(rec["total_break_pct"][-1]),
                 "fraction_quasi_static": out["summary"]["fraction_quasi_static"],
-                "n_steps": out["summary"]["n_steps"], "wall_time_s": round(wall_s, 1), "out": out}
+                "n_steps": out["summary"]["n_steps"], "wall_time_s": round(wall_s, 1),
+                "breaks_before_loading": int(summ.get("breaks_before_loading", 0)),
+                "equilibrium_reached": bool(eq["unbalanced_force"] < test.equilibrate_unbalanced
+                                            and eq["platen_stress_pa"] <= max(test.release_stress_pa, 0.0)),
+                "equilibrate_unbalanced_force": float(eq["unbalanced_force"]),
+                "free_particles_at_start": start.get("free_particles"),
+                "mean_coordination_at_start": start.get("mean_coordination"),
+                "radial_method_version": int(summ.get("radial_strain_method_version", 1)), "out": out}
+
+
+def _sample_sd(values) -> float | None:
+    """Sample standard deviation (ddof = 1) over seeds; None for a single seed."""
+    values = np.asarray(values, float)
+    return float(values.std(ddof=1)) if len(values) > 1 else None
 
 
 def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float) -> dict:
@@ -312,9 +338,9 @@ def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float
             peaks = np.array([r["peak_stress_pa"] for r in rows if r["rate_1_s"] == rate])
             strains = np.array([r["strain_at_peak"] for r in rows if r["rate_1_s"] == rate])
             lab = test.lab_peak_pa * (rate / test.lab_rate0_1_s) ** test.lab_exponent
-            per_rate.append({"rate_1_s": rate, "time_factor": time_factor(test, rate),
-                             "peak_stress_pa": float(peaks.mean()), "peak_stress_sd_pa": float(peaks.std()),
-                             "strain_at_peak": float(strains.mean()), "strain_at_peak_sd": float(strains.std()),
+            per_rate.append({"rate_1_s": rate, "time_factor": time_factor(test, rate), "n_seeds": len(peaks),
+                             "peak_stress_pa": float(peaks.mean()), "peak_stress_sd_pa": _sample_sd(peaks),
+                             "strain_at_peak": float(strains.mean()), "strain_at_peak_sd": _sample_sd(strains),
                              "peaked_all": all(r["peaked"] for r in rows if r["rate_1_s"] == rate),
                              "lab_peak_pa": lab, "ratio_to_lab": float(peaks.mean() / lab)})
         fit = power_law_fit([p["rate_1_s"] for p in per_rate], [p["peak_stress_pa"] for p in per_rate],
@@ -325,13 +351,19 @@ def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float
         exps = [f["exponent"] for f in per_seed_fits if f["exponent"] is not None]
         by_strength[strength] = {"per_rate": per_rate, "fit": fit, "exponent_per_seed": exps,
                                  "all_peaked": all(p["peaked_all"] for p in per_rate),
-                                 "peak_rises_with_rate": bool(all(np.diff([p["peak_stress_pa"]
-                                                                           for p in per_rate[::-1]]) > 0))}
+                                 "peak_rises_with_rate": (bool(all(np.diff([p["peak_stress_pa"]
+                                                                            for p in per_rate[::-1]]) > 0))
+                                                          if len(per_rate) > 1 else None)}
     return {
         "case": case.name, "preset": case.preset, "seeds": len(specimens),
         "rates_1_s": list(test.rates_1_s), "final_strain": test.final_strain, "time_scaling": test.time_scaling,
         "by_strength": by_strength,
         "lab": {"sigma0_pa": test.lab_peak_pa, "rate0_1_s": test.lab_rate0_1_s, "exponent": test.lab_exponent},
+        "strength_rate": strength_rate_law(case, test),
+        "floater_pass": [dict((s.get("packing") or {}).get("floaters") or {}, seed=s["seed"],
+                              particles_below_min_contacts=s.get("stats", {}).get("particles_below_min_contacts"))
+                         for s in specimens],
+        "radial_strain_valid": all(r["radial_method_version"] >= 2 for r in results),
         "particles": specimens[0]["particle_count"],
         "mean_coordination": float(np.mean([s["mean_coordination"] for s in specimens])),
         "solid_fraction": float(np.mean([1.0 - s["porosity"] for s in specimens])),

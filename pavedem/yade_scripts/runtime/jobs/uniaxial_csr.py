@@ -15,7 +15,11 @@ from pavedem.yade_scripts.runtime.loop import run_steps
 from pavedem.yade_scripts.runtime.scene import bonded_engines, end_bonding
 from pavedem.yade_scripts.runtime.timestep import contact_timestep_s
 
-__all__ = ["run", "DEFAULTS", "RECORD_COLUMNS", "BREAK_COLUMNS", "lateral_extent_m", "CsrLaws"]
+__all__ = ["run", "DEFAULTS", "RECORD_COLUMNS", "BREAK_COLUMNS", "lateral_extent_m", "particle_contact_counts",
+           "CsrLaws", "RADIAL_METHOD_VERSION"]
+
+# 1: every particle in the band (free-drifting floaters counted: wrong); 2: only particles with a contact
+RADIAL_METHOD_VERSION = 2
 
 DEFAULTS = {
     "specimen_file": None,          # bodies.npz of the specimen job (Cai packing)
@@ -53,19 +57,23 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
-def lateral_extent_m(pos_m, radius_m, z_lo_m: float, z_hi_m: float, n_sectors: int = 12) -> tuple:
+def lateral_extent_m(pos_m, radius_m, z_lo_m: float, z_hi_m: float, n_sectors: int = 12, attached=None) -> tuple:
     """Lateral radius of the specimen at mid-height from its particles' outer edges.
 
-    Method: the particles whose centres lie in ``z_lo <= z <= z_hi`` are split into
-    ``n_sectors`` equal azimuthal sectors about the band's centroid axis; in each sector
-    the outermost edge ``max(rho_i + r_i)`` is taken; the lateral radius is the median over
-    the sectors that hold particles (so that a few particles spalling off the free surface
-    after their bonds broke do not count as the specimen's bulging). Returns
-    ``(radius_m, n_particles)``.
+    Method: the particles whose centres lie in ``z_lo <= z <= z_hi`` and that touch another
+    particle (``attached``; None = all) are split into ``n_sectors`` equal azimuthal sectors
+    about the band's centroid axis; in each sector the outermost edge ``max(rho_i + r_i)`` is
+    taken; the lateral radius is the median over the sectors that hold particles. Particles
+    without a contact are left out: they carry no load and, with no lateral wall and no
+    gravity, drift off at the speed they had (the packing's floaters that were never bonded),
+    so the largest ``rho + r`` of all particles grows with time whatever the specimen does.
+    Returns ``(radius_m, n_particles)``.
     """
     pos = np.asarray(pos_m, float)
     r = np.asarray(radius_m, float)
     sel = (pos[:, 2] >= z_lo_m) & (pos[:, 2] <= z_hi_m)
+    if attached is not None:
+        sel &= np.asarray(attached, bool)
     if not np.any(sel):
         return float("nan"), 0
     p, rr = pos[sel], r[sel]
@@ -75,6 +83,15 @@ def lateral_extent_m(pos_m, radius_m, z_lo_m: float, z_hi_m: float, n_sectors: i
     edge = np.full(n_sectors, -np.inf)
     np.maximum.at(edge, sector, rho)
     return float(np.median(edge[np.isfinite(edge)])), int(sel.sum())
+
+
+def particle_contact_counts(n_particles: int) -> np.ndarray:
+    """Number of real contacts of each particle with other particles (platens not counted)."""
+    from yade import O
+
+    ids = np.array([(i.id1, i.id2) for i in O.interactions if i.isReal], dtype=np.int64).reshape(-1, 2)
+    ids = ids[(ids[:, 0] < n_particles) & (ids[:, 1] < n_particles)]
+    return np.bincount(ids.ravel(), minlength=n_particles)[:n_particles]
 
 
 def _specimen(p):
@@ -242,7 +259,8 @@ def _geometry(b):
 def _mid_radius(p, z_bot, z_top, pos, rad):
     mid, h = (z_bot + z_top) / 2, (z_top - z_bot)
     half = max(p["mid_band_fraction"] * h / 2, float(rad.max()))
-    return lateral_extent_m(pos, rad, mid - half, mid + half, p["n_sectors"])
+    attached = particle_contact_counts(len(rad)) > 0
+    return lateral_extent_m(pos, rad, mid - half, mid + half, p["n_sectors"], attached=attached)
 
 
 def _start(ctx, p):
@@ -253,7 +271,10 @@ def _start(ctx, p):
     z_bot, z_top, pos, rad = _geometry(b)
     r0, n_mid = _mid_radius(p, z_bot, z_top, pos, rad)
     ext = state.registered()["laws"]
+    counts = particle_contact_counts(len(rad))
     return {"height_m": z_top - z_bot, "lateral_radius_m": r0, "n_mid_particles": n_mid, "time_s": float(O.time),
+            "free_particles": int(np.sum(counts == 0)), "particles_below_4_contacts": int(np.sum(counts < 4)),
+            "mean_coordination": float(np.mean(counts)),
             "iter": int(O.iter), "breaks_before": len(ext.breaks), "bonds": int(ext.n_bonds_initial)}
 
 
@@ -326,8 +347,9 @@ def _report(ctx, p):
         "equilibrate": ctx.store["stage_result:equilibrate"], "laws": ext.summary(),
         "fraction_quasi_static": float(np.mean([r["quasi_static"] for r in rows[1:]])) if len(rows) > 1 else 0.0,
         "radial_strain_method": (f"outer edge max(rho + r) of the particles centred within "
-                                 f"{p['mid_band_fraction']:g} H around mid-height, per {p['n_sectors']} azimuthal "
-                                 "sectors about the band's centroid, median over the sectors"),
+                                 f"{p['mid_band_fraction']:g} H around mid-height that touch another particle, per "
+                                 f"{p['n_sectors']} azimuthal sectors about the band's centroid, median over the sectors"),
+        "radial_strain_method_version": RADIAL_METHOD_VERSION,
         "stress_method": "mean of the top and bottom platen forces over the mould cross-section pi R^2",
     })
 
