@@ -46,41 +46,26 @@ def _by_rate(results, strength):
             for k, rate in enumerate(rates)]
 
 
-def _curves(run, results, strength, x_key, fname, xlabel, mirror_radial=False) -> None:
+def _curves(run, results, strength, x_key, fname, xlabel, mirror_radial=False, y_key="axial_stress_pa",
+            y_scale=1e-6, ylabel="axial stress (MPa)", title="Uniaxial CSR") -> None:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for k, rate, rows in _by_rate(results, strength):
         for j, r in enumerate(rows):
             rec = r["out"]["records"]
-            s = rec["axial_stress_pa"] / 1e6
+            y = rec[y_key] * y_scale
             label = f"{rate:g} 1/s" if j == 0 else None
-            ax.plot(100 * rec[x_key], s, color=_COLORS[k % 5], lw=1.5 if j == 0 else 0.7, label=label)
+            ax.plot(100 * rec[x_key], y, color=_COLORS[k % 5], lw=1.5 if j == 0 else 0.7, label=label)
             if mirror_radial:
-                ax.plot(100 * rec["radial_strain"], s, color=_COLORS[k % 5], lw=1.5 if j == 0 else 0.7, ls="--")
+                ax.plot(100 * rec["radial_strain"], y, color=_COLORS[k % 5], lw=1.5 if j == 0 else 0.7, ls="--")
+    if y_key == "volumetric_strain":
+        ax.axhline(0.0, color="k", lw=0.6)
     ax.set_xlabel(xlabel)
-    ax.set_ylabel("axial stress (MPa)")
-    ax.set_title(f"Uniaxial CSR, {strength} bond strengths")
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{title}, {strength} bond strengths")
     ax.grid(alpha=0.3)
     ax.legend()
     save_png(fig, run.path / f"{fname}_{strength}.png")
-
-
-def _volumetric(run, results, strength) -> None:
-    """Volumetric strain against axial strain (compression positive; dilation where it falls)."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for k, rate, rows in _by_rate(results, strength):
-        for j, r in enumerate(rows):
-            rec = r["out"]["records"]
-            ax.plot(100 * rec["axial_strain"], 100 * rec["volumetric_strain"], color=_COLORS[k % 5],
-                    lw=1.5 if j == 0 else 0.7, label=f"{rate:g} 1/s" if j == 0 else None)
-    ax.axhline(0.0, color="k", lw=0.6)
-    ax.set_xlabel("axial strain (%)")
-    ax.set_ylabel("volumetric strain (%), compression positive")
-    ax.set_title(f"Volumetric strain, {strength} bond strengths")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    save_png(fig, run.path / f"volumetric_strain_{strength}.png")
 
 
 def _breakage(run, results, strength) -> None:
@@ -345,7 +330,9 @@ def write_outputs(run, test, specimens, results, summary) -> None:
         _curves(run, results, strength, "axial_strain", "stress_radial_strain",
                 "strain (%): axial (solid), radial (dashed)", mirror_radial=True)
         _breakage(run, results, strength)
-        _volumetric(run, results, strength)
+        _curves(run, results, strength, "axial_strain", "volumetric_strain", "axial strain (%)",
+                y_key="volumetric_strain", y_scale=100.0, ylabel="volumetric strain (%), compression positive",
+                title="Volumetric strain")
         _front_view(run, results, strength, test.final_strain)
     for r in results:
         _vtk(run, r)
