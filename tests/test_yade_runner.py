@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -126,4 +127,4 @@ def test_a_niced_driver_gives_its_engine_the_same_niceness(tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     line = next(ln for ln in out.stdout.splitlines() if ln.startswith("AUTOGROUP"))
-    assert line.endswith("nice 4"), line
+    assert line.endswith(f"nice {min(os.nice(0) + 4, 19)}"), line  # nice -n 4 adds to the niceness pytest runs at
