@@ -47,7 +47,7 @@ def _by_rate(results, strength):
 
 
 def _curves(run, results, strength, x_key, fname, xlabel, mirror_radial=False, y_key="axial_stress_pa",
-            y_scale=1e-6, ylabel="axial stress (MPa)", title="Uniaxial CSR") -> None:
+            y_scale=1e-6, ylabel="axial stress (MPa)", title="Uniaxial CSR", zero_line=False) -> None:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for k, rate, rows in _by_rate(results, strength):
@@ -58,7 +58,7 @@ def _curves(run, results, strength, x_key, fname, xlabel, mirror_radial=False, y
             ax.plot(100 * rec[x_key], y, color=_COLORS[k % 5], lw=1.5 if j == 0 else 0.7, label=label)
             if mirror_radial:
                 ax.plot(100 * rec["radial_strain"], y, color=_COLORS[k % 5], lw=1.5 if j == 0 else 0.7, ls="--")
-    if y_key == "volumetric_strain":
+    if zero_line:
         ax.axhline(0.0, color="k", lw=0.6)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -332,7 +332,7 @@ def write_outputs(run, test, specimens, results, summary) -> None:
         _breakage(run, results, strength)
         _curves(run, results, strength, "axial_strain", "volumetric_strain", "axial strain (%)",
                 y_key="volumetric_strain", y_scale=100.0, ylabel="volumetric strain (%), compression positive",
-                title="Volumetric strain")
+                title="Volumetric strain", zero_line=True)
         _front_view(run, results, strength, test.final_strain)
     for r in results:
         _vtk(run, r)

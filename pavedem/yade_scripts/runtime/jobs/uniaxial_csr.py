@@ -12,11 +12,12 @@ from pavedem.yade_scripts.runtime.bending import rollers
 from pavedem.yade_scripts.runtime.bending.quasistatic import quasi_static_record
 from pavedem.yade_scripts.runtime.laws.engine import LawExtension
 from pavedem.yade_scripts.runtime.loop import run_steps
+from pavedem.yade_scripts.runtime.specimen.packing import contact_counts
 from pavedem.yade_scripts.runtime.scene import bonded_engines, end_bonding
 from pavedem.yade_scripts.runtime.timestep import contact_timestep_s
 
-__all__ = ["run", "DEFAULTS", "RECORD_COLUMNS", "BREAK_COLUMNS", "lateral_extent_m", "particle_contact_counts",
-           "CsrLaws", "RADIAL_METHOD_VERSION"]
+__all__ = ["run", "DEFAULTS", "RECORD_COLUMNS", "BREAK_COLUMNS", "lateral_extent_m", "CsrLaws",
+           "RADIAL_METHOD_VERSION"]
 
 # 1: every particle in the band (free-drifting floaters counted: wrong); 2: only particles with a contact
 RADIAL_METHOD_VERSION = 2
@@ -83,15 +84,6 @@ def lateral_extent_m(pos_m, radius_m, z_lo_m: float, z_hi_m: float, n_sectors: i
     edge = np.full(n_sectors, -np.inf)
     np.maximum.at(edge, sector, rho)
     return float(np.median(edge[np.isfinite(edge)])), int(sel.sum())
-
-
-def particle_contact_counts(n_particles: int) -> np.ndarray:
-    """Number of real contacts of each particle with other particles (platens not counted)."""
-    from yade import O
-
-    ids = np.array([(i.id1, i.id2) for i in O.interactions if i.isReal], dtype=np.int64).reshape(-1, 2)
-    ids = ids[(ids[:, 0] < n_particles) & (ids[:, 1] < n_particles)]
-    return np.bincount(ids.ravel(), minlength=n_particles)[:n_particles]
 
 
 def _specimen(p):
@@ -256,11 +248,17 @@ def _geometry(b):
     return z_bot, z_top, pos, rad
 
 
-def _mid_radius(p, z_bot, z_top, pos, rad):
+def _particle_contacts(n_particles: int) -> np.ndarray:
+    """Contacts of each ball with other balls (the platens, ids from ``n_particles`` on, not counted)."""
+    return contact_counts(list(range(n_particles)))[1]
+
+
+def _mid_radius(p, z_bot, z_top, pos, rad, counts=None):
+    """Lateral radius at mid-height from the balls touching another ball (``counts``: their contacts)."""
     mid, h = (z_bot + z_top) / 2, (z_top - z_bot)
     half = max(p["mid_band_fraction"] * h / 2, float(rad.max()))
-    attached = particle_contact_counts(len(rad)) > 0
-    return lateral_extent_m(pos, rad, mid - half, mid + half, p["n_sectors"], attached=attached)
+    counts = _particle_contacts(len(rad)) if counts is None else counts
+    return lateral_extent_m(pos, rad, mid - half, mid + half, p["n_sectors"], attached=counts > 0)
 
 
 def _start(ctx, p):
@@ -269,9 +267,9 @@ def _start(ctx, p):
 
     b = ctx.store["stage_result:build"]
     z_bot, z_top, pos, rad = _geometry(b)
-    r0, n_mid = _mid_radius(p, z_bot, z_top, pos, rad)
+    counts = _particle_contacts(len(rad))
+    r0, n_mid = _mid_radius(p, z_bot, z_top, pos, rad, counts)
     ext = state.registered()["laws"]
-    counts = particle_contact_counts(len(rad))
     return {"height_m": z_top - z_bot, "lateral_radius_m": r0, "n_mid_particles": n_mid, "time_s": float(O.time),
             "free_particles": int(np.sum(counts == 0)), "particles_below_4_contacts": int(np.sum(counts < 4)),
             "mean_coordination": float(np.mean(counts)),
