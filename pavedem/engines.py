@@ -15,7 +15,8 @@ from functools import lru_cache
 from pavedem.errors import EngineMissingError, SetupError
 
 __all__ = ["EngineInfo", "find_yade", "find_liggghts", "find_mpirun", "probe_yade", "doctor_report",
-           "INSTALL_HINT", "popen_engine", "wait_or_kill"]
+           "INSTALL_HINT", "popen_engine", "wait_or_kill", "require_yade", "require_yade_features",
+           "yade_version_tuple", "MIN_YADE_VERSION"]
 
 INSTALL_HINT = {
     "yade": "sudo apt-get install yade   (Debian/Ubuntu; or run `make setup` in the pavedem checkout)",
@@ -129,6 +130,36 @@ def require_yade_features(*features: str) -> None:
     missing = [f for f in features if f not in have]
     if missing:
         raise SetupError(f"this YADE build lacks the compiled feature(s) {missing}; it has {sorted(have)}")
+
+
+# The oldest YADE the runtime is verified on: the contact-law extension writes CohFrictPhys's
+# ``unp`` offset and incremental shear/moments from Python, and the sensor coupling uses
+# ``Ig2_Sphere_PFacet_ScGridCoGeom``; both were checked on Debian's 2023.02a (DESIGN.md).
+MIN_YADE_VERSION = (2023, 2)
+
+
+def yade_version_tuple(version: str | None):
+    """``"2023.02a"`` -> (2023, 2); None when the text has no ``YYYY.MM`` (e.g. a git build)."""
+    m = re.match(r"\s*(\d{4})\.(\d{1,2})", version or "")
+    return (int(m.group(1)), int(m.group(2))) if m else None
+
+
+def require_yade(features: tuple = ()) -> EngineInfo:
+    """The YADE to run, checked: found, at least :data:`MIN_YADE_VERSION`, with ``features``.
+
+    Raises :class:`EngineMissingError` or :class:`SetupError` (exit code 3) with what to do.
+    A version that does not read as ``YYYY.MM`` is let through (development builds).
+    """
+    info = find_yade()
+    have = yade_version_tuple(info.version)
+    if have is not None and have < MIN_YADE_VERSION:
+        need = "%d.%02d" % MIN_YADE_VERSION
+        raise SetupError(f"YADE {info.version} at {info.path} is older than {need}, the oldest version pavedem's "
+                         f"contact laws and sensor coupling are verified on; install YADE >= {need} "
+                         f"({INSTALL_HINT['yade']})")
+    if features:
+        require_yade_features(*features)
+    return info
 
 
 def doctor_report() -> dict:

@@ -4,9 +4,10 @@
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import asdict, dataclass
+
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["Check", "relative_error", "format_table", "checks_to_json"]
 
@@ -60,6 +61,6 @@ def format_table(checks: list[Check]) -> str:
 
 def checks_to_json(checks: list[Check]) -> str:
     """JSON document of the checks with an overall ``all_passed`` flag."""
-    return json.dumps(
+    return json_dumps(
         {"all_passed": all(c.passed for c in checks), "checks": [asdict(c) for c in checks]}, indent=2
     )

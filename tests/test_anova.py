@@ -6,6 +6,8 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+import statsmodels.formula.api as smf
+from statsmodels.stats.anova import anova_lm
 
 from pavedem.analysis.orthogonal import analyze_orthogonal, write_analysis
 from pavedem.analysis.tables import builtin_table
@@ -84,20 +86,80 @@ def test_dfos_table9_reproduces_the_paper_pattern():
         assert k_avg == pytest.approx(group["coefficient"].mean())
 
 
-def test_matches_statsmodels_where_installed():
-    sm = pytest.importorskip("statsmodels.formula.api")
-    from statsmodels.stats.anova import anova_lm
+TABLE9_FACTORS = ["modulus_pa", "width_m", "height_m"]
 
-    df = builtin_table("dfos_table9.csv")
-    res = analyze_orthogonal(df, "coefficient").anova.set_index("source")
-    fit = sm.ols("coefficient ~ C(modulus_pa) + C(width_m) + C(height_m)", data=df).fit()
+
+def _statsmodels_anova(df, response, factors):
+    """An independent type II ANOVA: statsmodels on the columns as they are (names quoted)."""
+    fit = smf.ols(f"Q({response!r}) ~ " + " + ".join(f"C(Q({f!r}))" for f in factors), data=df).fit()
     ref = anova_lm(fit, typ=2)
-    for ours, theirs in (("modulus_pa", "C(modulus_pa)"), ("width_m", "C(width_m)"), ("height_m", "C(height_m)")):
-        assert res.loc[ours, "SS"] == pytest.approx(ref.loc[theirs, "sum_sq"], rel=1e-9)
-        assert res.loc[ours, "F"] == pytest.approx(ref.loc[theirs, "F"], rel=1e-9)
-        assert res.loc[ours, "p"] == pytest.approx(ref.loc[theirs, "PR(>F)"], rel=1e-7)
-    assert res.loc["residual", "SS"] == pytest.approx(ref.loc["Residual", "sum_sq"], rel=1e-9)
-    assert fit.rsquared == pytest.approx(analyze_orthogonal(df, "coefficient").r2, rel=1e-9)
+    ref.index = [*factors, "residual"]
+    return ref, fit
+
+
+def _assert_matches_statsmodels(res, df, response, factors):
+    ref, fit = _statsmodels_anova(df, response, factors)
+    t = res.anova.set_index("source")
+    for f in factors:
+        assert t.loc[f, "SS"] == pytest.approx(ref.loc[f, "sum_sq"], rel=1e-9)
+        assert t.loc[f, "df"] == ref.loc[f, "df"]
+        assert t.loc[f, "F"] == pytest.approx(ref.loc[f, "F"], rel=1e-9)
+        assert t.loc[f, "p"] == pytest.approx(ref.loc[f, "PR(>F)"], rel=1e-7)
+    assert t.loc["residual", "SS"] == pytest.approx(ref.loc["residual", "sum_sq"], rel=1e-9)
+    assert t.loc["residual", "df"] == fit.df_resid
+    assert t.loc["total", "SS"] == pytest.approx(fit.centered_tss, rel=1e-12)
+    assert res.r2 == pytest.approx(fit.rsquared, rel=1e-9)
+    return ref
+
+
+def test_balanced_table9_matches_statsmodels_and_the_closed_form():
+    df = builtin_table("dfos_table9.csv")
+    res = analyze_orthogonal(df, "coefficient")
+    _assert_matches_statsmodels(res, df, "coefficient", TABLE9_FACTORS)
+    # the closed form of an orthogonal table: SS_f = sum_levels n_l (mean_l - mean)^2, the
+    # residual what the factors leave of the total
+    y = df["coefficient"]
+    t = res.anova.set_index("source")
+    ss = {f: sum(len(g) * (g.mean() - y.mean()) ** 2 for _, g in y.groupby(df[f])) for f in TABLE9_FACTORS}
+    for f in TABLE9_FACTORS:
+        assert t.loc[f, "SS"] == pytest.approx(ss[f], rel=1e-9)
+    ss_total = float(((y - y.mean()) ** 2).sum())
+    assert t.loc["residual", "SS"] == pytest.approx(ss_total - sum(ss.values()), rel=1e-9)
+    assert res.r2 == pytest.approx(sum(ss.values()) / ss_total, rel=1e-9)
+
+
+def test_unbalanced_table9_is_a_type_ii_anova():
+    # Table 9 without runs 3 and 11 (a batch whose two runs failed): the level-mean sums of
+    # squares gave residual 0.056, F(modulus) 42.9, p 0.002, R^2 0.975 here
+    df = builtin_table("dfos_table9.csv")
+    df = df[~df["run"].isin([3, 11])]
+    res = analyze_orthogonal(df, "coefficient", TABLE9_FACTORS)
+    ref = _assert_matches_statsmodels(res, df, "coefficient", TABLE9_FACTORS)
+    assert ref.loc["residual", "sum_sq"] == pytest.approx(0.239, abs=5e-4)
+    assert ref.loc["modulus_pa", "F"] == pytest.approx(8.75, abs=5e-3)
+    assert ref.loc["modulus_pa", "PR(>F)"] == pytest.approx(0.031, abs=5e-4)
+    t = res.anova.set_index("source")
+    assert list(t["df"]) == [3, 3, 3, 4, 13]
+    assert t.loc["modulus_pa", "significance"] == "*"
+    # type II: the factor sums of squares do not add up to the model's
+    assert t.loc[TABLE9_FACTORS, "SS"].sum() < t.loc["total", "SS"] - t.loc["residual", "SS"] - 1e-3
+    assert not res.balanced and any("not balanced" in n and "type II" in n for n in res.notes)
+
+
+@pytest.mark.parametrize("names", [
+    ["sensor modulus", "width.m", "höhe"],
+    ["C", "Q", 'a "quoted\' name'],  # a naive formula reads C and Q as functions
+])
+def test_any_column_name_works(names):
+    df = builtin_table("dfos_table9.csv")
+    df = df[~df["run"].isin([3, 11])]
+    renamed = df.rename(columns=dict(zip(TABLE9_FACTORS, names)))
+    res = analyze_orthogonal(renamed, "coefficient", names)
+    assert res.factors == names and list(res.anova["source"])[:3] == names
+    ours = analyze_orthogonal(df, "coefficient", TABLE9_FACTORS).anova
+    pd.testing.assert_frame_equal(res.anova.drop(columns="source"), ours.drop(columns="source"))
+    if "Q" not in names:  # a column named Q hides the reference's own Q()
+        _assert_matches_statsmodels(res, renamed, "coefficient", names)
 
 
 def test_default_factors_leave_out_bookkeeping_and_measured_columns():
@@ -112,11 +174,22 @@ def test_default_factors_leave_out_bookkeeping_and_measured_columns():
 def test_saturated_and_unbalanced_tables_say_so():
     sat = analyze_orthogonal(pd.DataFrame({"A": [1, 1, 2, 2], "B": [1, 2, 1, 2], "C": [1, 2, 2, 1],
                                            "y": [1.0, 2.0, 4.0, 3.0]}), "y")
-    assert np.isnan(sat.anova.set_index("source").loc["A", "F"])
+    t = sat.anova.set_index("source")
+    assert np.isnan(t.loc["A", "F"]) and np.isnan(t.loc["A", "p"])
+    # the sums of squares are still there: grand mean 2.5; A level means 1.5, 3.5; B 2.5, 2.5; C 2, 3
+    assert list(t["SS"]) == pytest.approx([4.0, 0.0, 1.0, 0.0, 5.0])
+    assert list(t["df"]) == [1, 1, 1, 0, 3] and sat.r2 == pytest.approx(1.0)
     assert any("saturated" in n for n in sat.notes)
     unb = analyze_orthogonal(pd.DataFrame({"A": [1, 1, 1, 2, 2], "B": [1, 2, 1, 2, 1],
                                            "y": [1.0, 2.0, 1.5, 3.0, 2.5]}), "y")
     assert not unb.balanced and any("not balanced" in n for n in unb.notes)
+    # B repeats A: confounded, no F test (the level-mean sums gave a negative residual here)
+    conf = analyze_orthogonal(pd.DataFrame({"A": [1, 1, 2, 2, 1, 2], "B": [1, 1, 2, 2, 1, 2],
+                                            "y": [1.0, 2.0, 4.0, 3.0, 1.2, 3.5]}), "y")
+    t = conf.anova.set_index("source")
+    assert t["F"].isna().all() and (t["significance"] == "").all()
+    assert t.loc["residual", "SS"] == pytest.approx(1.06) and t.loc["residual", "df"] == 4
+    assert any("confounded" in n for n in conf.notes)
 
 
 @pytest.mark.parametrize("frame,response,factors,field", [

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pavedem.workflows.compare import Comparison, read_liggghts_tables, read_yade_tables, run_comparisons
+from pavedem.workflows.compare import Comparison, read_liggghts_tables, read_yade_tables
 
 pytestmark = [pytest.mark.engine, pytest.mark.usefixtures("yade_available", "liggghts_available")]
 
@@ -57,8 +57,14 @@ def test_sphere_slides_then_rolls_at_two_sevenths(tmp_path):
 
 @pytest.fixture(scope="module")
 def settled(tmp_path_factory):
+    """Settle and compress through the command line: its --json stdout and files are strict JSON."""
+    from test_cli_contract import json_files_parse_strictly, run_cli, strict_loads
+
     out = tmp_path_factory.mktemp("compare")
-    doc = run_comparisons(["settle", "compress"], out, size="test")
+    code, stdout, stderr = run_cli(["compare", "settle", "compress", "--size", "test", "--json", "--out", out])
+    assert code in (0, 1), stderr
+    doc = strict_loads(stdout)
+    assert json_files_parse_strictly(out) >= 3  # compare.json and each scene's summary.json
     return out, doc
 
 

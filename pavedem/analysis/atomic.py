@@ -1,16 +1,14 @@
-"""Atomic writes for driver-side results: a temporary path to hand to writers, NaN-safe JSON."""
+"""Atomic writes for driver-side results: a temporary path to hand to writers, strict JSON."""
 
-# Standard library only. Byte and text writes are those of the runtime (one implementation).
+# Standard library only. Byte, text and JSON writes are those of the runtime (one implementation).
 
 from __future__ import annotations
 
-import json
-import math
 import os
 import tempfile
 from pathlib import Path
 
-from pavedem.yade_scripts.runtime.files import atomic_write_bytes, atomic_write_text
+from pavedem.yade_scripts.runtime.files import atomic_write_bytes, atomic_write_text, json_dumps
 
 __all__ = ["atomic_write_text", "atomic_write_bytes", "atomic_write_json", "atomic_writer", "json_dumps", "save_png"]
 
@@ -53,28 +51,5 @@ def save_png(fig, path, dpi: int = 110) -> Path:
 
 
 def atomic_write_json(path, obj, indent: int = 2) -> Path:
-    """Write ``obj`` as JSON (non-finite floats as null) to ``path`` atomically."""
+    """Write ``obj`` as strict JSON (non-finite floats as null) to ``path`` atomically."""
     return atomic_write_text(path, json_dumps(obj, indent) + "\n")
-
-
-def json_dumps(obj, indent: int | None = 2) -> str:
-    """JSON text of ``obj``: NaN and infinities as null, NumPy values as Python values."""
-    return json.dumps(_finite(obj), indent=indent, default=_plain)
-
-
-def _finite(obj):
-    """Replace NaN and infinities (not valid JSON) by None, recursively."""
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_finite(v) for v in obj]
-    return obj
-
-
-def _plain(obj):
-    """JSON fallback: NumPy scalars and arrays to Python values, anything else to str."""
-    if hasattr(obj, "tolist"):
-        return _finite(obj.tolist())
-    return str(obj)

@@ -1,14 +1,14 @@
-"""ANOVA and range analysis of an orthogonal (or any balanced) experiment table."""
+"""ANOVA and range analysis of an orthogonal (or any main-effects) experiment table."""
 
 from __future__ import annotations
 
 import itertools
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from pavedem.analysis.atomic import atomic_write_json, atomic_writer, save_png
 from pavedem.analysis.tables import read_csv_table
@@ -46,7 +46,7 @@ class OrthogonalAnalysis:
     ranges : pandas.DataFrame
         Per factor: ``factor, R, rank`` (rank 1 = largest range R).
     r2 : float
-        1 - SS_residual / SS_total.
+        R^2 of the OLS main-effects fit, 1 - SS_residual / SS_total.
     balanced : bool
         Whether every pair of factors shows every level pair equally often.
     notes : list of str
@@ -162,43 +162,75 @@ def _is_balanced(df: pd.DataFrame, factors: list[str]) -> bool:
     return True
 
 
-def anova(df: pd.DataFrame, y: np.ndarray, factors: list[str]) -> tuple[pd.DataFrame, float]:
-    """Main-effects ANOVA of the case file's method (the DFOS study's Table 10).
+def _fit(df: pd.DataFrame, y: np.ndarray, factors: list[str], drop: int | None = None):
+    """OLS of ``y`` on the factors as categorical terms (factor ``drop`` left out).
 
-    ``SS_f = sum_levels n_l (mean_l - mean)^2``, ``df_f = levels - 1``, ``MS = SS/df``;
-    ``SS_residual = SS_total - sum SS_f`` with ``df_residual = n - 1 - sum df_f``;
-    ``F = MS_f / MS_residual``, p = upper tail of F(df_f, df_residual); R^2 = 1 -
-    SS_residual / SS_total. For an orthogonal table these are the usual additive sums of
-    squares (Montgomery, *Design and Analysis of Experiments*, ch. 5).
+    The columns are renamed ``f0, f1, ...`` (levels as integer codes), so any column name and
+    any level type works in the formula.
+    """
+    from statsmodels.formula.api import ols
+
+    data = pd.DataFrame({"y": y, **{f"f{i}": pd.factorize(df[f])[0] for i, f in enumerate(factors)}})
+    terms = [f"C(f{i})" for i in range(len(factors)) if i != drop]
+    return ols("y ~ " + (" + ".join(terms) or "1"), data=data).fit()
+
+
+def anova(df: pd.DataFrame, y: np.ndarray, factors: list[str]) -> tuple[pd.DataFrame, float]:
+    """Main-effects ANOVA: type II sums of squares of an OLS fit with the factors as categorical terms.
+
+    ``SS_f`` is the rise of the residual sum of squares when factor f leaves the model (each
+    factor adjusted for the others), ``df_f = levels - 1``, ``MS = SS/df``; ``SS_residual`` and
+    ``df_residual = n - rank`` of the full model; ``F = MS_f / MS_residual``, p = upper tail of
+    F(df_f, df_residual); R^2 of the OLS fit. On an orthogonal (balanced) table these are the
+    additive sums of squares of the case file's method (the DFOS study's Table 10,
+    ``SS_f = sum_levels n_l (mean_l - mean)^2``; Montgomery, *Design and Analysis of
+    Experiments*, ch. 5); on an unbalanced one they do not add up to the total.
 
     Returns
     -------
     (pandas.DataFrame, float)
         The table (rows per factor, ``residual``, ``total``) and R^2.
     """
-    grand = float(np.mean(y))
-    ss_total = float(np.sum((y - grand) ** 2))
+    # statsmodels (type II anova_lm) instead of the sums over level means of the case file's
+    # method: those are wrong on unbalanced tables (a batch with failed runs).
+    from statsmodels.stats.anova import anova_lm
+
+    with warnings.catch_warnings():
+        # degenerate designs (saturated, confounded, constant response) are handled below
+        warnings.simplefilter("ignore")
+        fit = _fit(df, y, factors)
+        ss_total = float(fit.centered_tss)
+        # round-off of the least-squares solve: sums of squares below this are zero
+        tiny = 1e-12 * max(ss_total, 1e-12 * float(np.dot(y, y)), 1e-300)
+
+        def snap(ss) -> float:
+            return 0.0 if abs(ss) < tiny else float(ss)
+
+        ss_total, ss_res, df_res = snap(ss_total), snap(fit.ssr), int(fit.df_resid)
+        ms_res = ss_res / df_res if df_res > 0 else float("nan")
+        nan = float("nan")
+        dofs = [int(df[f].nunique()) - 1 for f in factors]
+        if df_res > 0:
+            ref = anova_lm(fit, typ=2)
+            terms = [f"C(f{i})" for i in range(len(factors))]
+            ss = ref.loc[terms, "sum_sq"].tolist()
+            tests = list(zip(ref.loc[terms, "F"], ref.loc[terms, "PR(>F)"]))
+        else:
+            # saturated: anova_lm needs a residual variance; the type II SS by their definition
+            ss = [_fit(df, y, factors, drop=i).ssr - fit.ssr for i in range(len(factors))]
+            tests = [(nan, nan)] * len(factors)
+    # confounded factors (the fit's rank is short of 1 + sum df_f): no meaningful F test
+    testable = df_res > 0 and ms_res > 0 and df_res == len(y) - 1 - sum(dofs)
     rows = []
-    for f in factors:
-        groups = pd.Series(y).groupby(df[f].to_numpy())
-        ss = float(sum(len(g) * (g.mean() - grand) ** 2 for _, g in groups))
-        dof = groups.ngroups - 1
-        rows.append({"source": f, "SS": ss, "df": dof, "MS": ss / dof})
-    df_res = len(y) - 1 - sum(r["df"] for r in rows)
-    ss_res = ss_total - sum(r["SS"] for r in rows)
-    if abs(ss_res) < 1e-12 * max(ss_total, 1e-300):
-        ss_res = 0.0
-    ms_res = ss_res / df_res if df_res > 0 else float("nan")
-    for r in rows:
-        r["F"] = r["MS"] / ms_res if df_res > 0 and ms_res > 0 else float("nan")
-        r["p"] = float(stats.f.sf(r["F"], r["df"], df_res)) if np.isfinite(r["F"]) else float("nan")
-        r["significance"] = significance_stars(r["p"])
-    nan = float("nan")
+    for f, s, dof, (F, p) in zip(factors, map(snap, ss), dofs, tests):
+        F, p = (float(F), float(p)) if testable else (nan, nan)
+        rows.append({"source": f, "SS": s, "df": dof, "MS": s / dof, "F": F, "p": p,
+                     "significance": significance_stars(p)})
     rows.append({"source": "residual", "SS": ss_res, "df": df_res, "MS": ms_res,
                  "F": nan, "p": nan, "significance": ""})
     rows.append({"source": "total", "SS": ss_total, "df": len(y) - 1, "MS": nan,
                  "F": nan, "p": nan, "significance": ""})
-    r2 = 1.0 - ss_res / ss_total if ss_total > 0 else float("nan")
+    r2 = float(fit.rsquared) if ss_total > 0 else nan
     return pd.DataFrame(rows, columns=["source", "SS", "df", "MS", "F", "p", "significance"]), r2
 
 
@@ -238,8 +270,12 @@ def analyze_orthogonal(df: pd.DataFrame, response: str, factors: list[str] | Non
             notes.append("columns not taken as factors: " + ", ".join(left_out) + " (pass --factors to choose)")
     if not balanced:
         notes.append("the factors are not balanced (some level pairs occur more often than others): "
-                     "the factor sums of squares are not additive and the residual row is approximate")
+                     "the factor sums of squares are type II (each factor adjusted for the others) "
+                     "and do not add up to the total")
     df_res = int(table.loc[table.source == "residual", "df"].iloc[0])
+    if df_res > len(y) - 1 - int(table["df"].iloc[:len(factors)].sum()):
+        notes.append("some factors are confounded (the table cannot separate their effects): "
+                     "their sums of squares are not meaningful and F and p are left undefined")
     if df_res <= 0:
         notes.append("no residual degrees of freedom (the design is saturated): F and p are undefined")
     return OrthogonalAnalysis(response, factors, table, levels, ranges, r2, balanced, notes)

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from pavedem.errors import InputError
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register"]
 
@@ -66,7 +67,7 @@ def _design(args) -> int:
         factors[name] = levels
     design = make_design(args.name, factors, _parse_columns(args.columns))
     if args.json:
-        text = json.dumps(design.to_json_dict(), indent=2)
+        text = json_dumps(design.to_json_dict(), indent=2)
     elif args.csv:
         text = design_to_csv(design)
     else:
@@ -80,7 +81,6 @@ def _design(args) -> int:
 
 
 def _analyze(args) -> int:
-    from pavedem.analysis.atomic import json_dumps
     from pavedem.analysis.orthogonal import analyze_orthogonal, format_analysis, read_table, write_analysis
     from pavedem.analysis.tables import builtin_table
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import importlib
-import json
+
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register", "BENCHES"]
 
@@ -23,9 +24,9 @@ def _run(args) -> int:
     run_bench = getattr(importlib.import_module(module_name), func_name)
     result = run_bench(quick=args.quick)
     if args.json:
-        print(json.dumps({k: v for k, v in result.items() if k != "text"}, indent=2))
+        print(json_dumps({k: v for k, v in result.items() if k != "text"}, indent=2))
     else:
-        print(result.get("text", json.dumps(result, indent=2)))
+        print(result.get("text", json_dumps(result, indent=2)))
     return 0
 
 

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from pavedem.config import PRESETS, builtin_cases, case_description, load_case, to_toml
 from pavedem.errors import InputError
-from pavedem.yade_scripts.runtime.files import atomic_write_text
+from pavedem.yade_scripts.runtime.files import atomic_write_text, json_dumps
 
 __all__ = ["register"]
 
@@ -15,7 +14,7 @@ __all__ = ["register"]
 def _cases(args) -> int:
     names = builtin_cases()
     if args.json:
-        print(json.dumps([{"name": n, "description": case_description(n), "presets": list(PRESETS)} for n in names],
+        print(json_dumps([{"name": n, "description": case_description(n), "presets": list(PRESETS)} for n in names],
                          indent=2))
         return 0
     for n in names:
@@ -41,7 +40,7 @@ def _init(args) -> int:
 def _validate(args) -> int:
     case = load_case(args.case, preset=args.preset, overrides=args.set)
     if args.json:
-        print(case.model_dump_json(indent=2, exclude_none=True))
+        print(json_dumps(case.model_dump(mode="json", exclude_none=True)))
     else:
         print(f"{args.case}: valid (case {case.name}, preset {case.preset or '-'}, seed {case.seed})")
     return 0

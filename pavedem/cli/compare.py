@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register"]
 
@@ -15,7 +15,7 @@ def _run(args) -> int:
                           progress=not (args.json or args.no_progress), timeout_s=args.timeout,
                           bodies=args.bodies)
     if args.json:
-        print(json.dumps(doc, indent=2))
+        print(json_dumps(doc, indent=2))
     else:
         for r in doc["scenes"]:
             y, lg = r["timings"]["yade"], r["timings"]["liggghts"]

@@ -36,9 +36,8 @@ def _plot_calibration(table, cal, path) -> None:
 
 def _calibrate(args) -> int:
     from pavedem.analysis.atomic import atomic_write_json, atomic_writer, json_dumps
-    from pavedem.analysis.calibration import (
-        builtin_calibration_table, calibrate_dfos, format_calibration, read_calibration_table,
-    )
+    from pavedem.analysis.calibration import (builtin_calibration_table, calibrate_dfos, format_calibration,
+                                              read_calibration_table)
 
     if (args.file is None) == (not args.builtin):
         raise InputError("FILE", args.file, "a calibration CSV or --builtin (exactly one)")

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import json
-
 from pavedem.engines import INSTALL_HINT, doctor_report
 from pavedem.errors import EngineMissingError
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register"]
 
@@ -13,7 +12,7 @@ __all__ = ["register"]
 def _doctor(args) -> int:
     report = doctor_report()
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json_dumps(report, indent=2))
     else:
         print(f"pavedem {report['pavedem']} (Python {report['python']}, numpy {report['numpy']})")
         for name in ("yade", "liggghts", "mpirun"):

@@ -47,8 +47,8 @@ def format_burgers(doc: dict) -> str:
 
 
 def _burgers(args) -> int:
-    from pavedem.analysis.atomic import json_dumps
     from pavedem.analysis import mesoparams as mp
+    from pavedem.analysis.atomic import json_dumps
 
     if args.macro is None and args.ageing not in mp.AGEING_STATES:
         raise InputError("--ageing", args.ageing, "one of " + ", ".join(mp.AGEING_STATES) + " (or --macro FILE)")
@@ -83,8 +83,8 @@ def format_invert(doc: dict) -> str:
 
 
 def _invert(args) -> int:
-    from pavedem.analysis.atomic import json_dumps
     from pavedem.analysis import mesoparams as mp
+    from pavedem.analysis.atomic import json_dumps
 
     lines = mp.paper_lines() if args.lines == "paper" else mp.read_lines(args.lines)
     params = mp.invert_lines(lines, args.tensile_gpa, args.compressive_gpa, args.poisson)

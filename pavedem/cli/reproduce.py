@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import json
+import sys
 from pathlib import Path
 
 from pavedem.cli.cases import add_case_arguments
@@ -10,6 +10,7 @@ from pavedem.config import PRESETS, load_case
 from pavedem.errors import InputError
 from pavedem.runs import new_run
 from pavedem.workflows.steps import STEP_TIME_LIMIT_S
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register", "STUDIES"]
 
@@ -62,10 +63,11 @@ def _make_run(maker, kind: str, case, args, inputs: dict):
     """Open the run directory, make the study in it, print the summary as JSON if asked."""
     run = new_run(kind, case.name, inputs, case.seed, root=args.root, run_id=args.out_id, exist_ok=args.resume_ok)
     run.update(execution={"timeout_s": maker.timeout_s, "workers": getattr(maker, "workers", None)})
-    print(f"run directory: {run.path}")
+    # under --json stdout carries the JSON document alone; messages go to stderr
+    print(f"run directory: {run.path}", file=sys.stderr if args.json else sys.stdout)
     summary = maker.make(run)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json_dumps(dict(summary, run_dir=str(run.path))))
     return summary, run
 
 
@@ -203,7 +205,8 @@ def _run(args) -> int:
 def _common(p) -> None:
     p.add_argument("--seeds", type=int, default=1, help="repeats with new specimens (default 1)")
     p.add_argument("--roller-spacing", default=None, metavar="MM[,MM...]",
-                   help="loading-roller spacings in mm (default the case's, 100; the study also ran 50 and 150)")
+                   help="loading-roller spacings in mm (default the case's, 100; the study also ran 50 and 150); "
+                        "the pure-bending zone follows each spacing unless the case sets test.zone_half_length_m")
     p.add_argument("--rates", default=None, metavar="R[,R...]",
                    help="cai2013-csr: lab strain rates in 1/s (default the case's 0.005,0.0005,0.00005)")
     p.add_argument("--strength", choices=("normal", "weibull", "both"), default=None,

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from pavedem.errors import InputError
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register", "gradation_table", "summary_text"]
 
@@ -34,7 +34,7 @@ def gradation_table(case) -> dict:
 def _gradation(args) -> int:
     table = gradation_table(_case(args))
     if args.json:
-        print(json.dumps(table, indent=2))
+        print(json_dumps(table, indent=2))
         return 0
     ph = table["phase_fractions"]
     print(f"{table['case']} (preset {table['preset']}): specimen volume {table['specimen_volume_m3']:.6g} m^3; "
@@ -87,7 +87,7 @@ def _specimen(args) -> int:
         run = new_run("specimen", case.name, inputs, inputs["seed"], root=args.root)
     summary = make_specimen(run, inputs, progress=not args.no_progress)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json_dumps(summary, indent=2))
     else:
         print(summary_text(summary))
         print(f"  run directory: {run.path}")

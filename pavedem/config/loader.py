@@ -101,41 +101,23 @@ def case_data(name_or_path, preset: str | None = None, overrides=None) -> tuple:
     return data, source
 
 
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def _drop_none(value):
+    """TOML has no null: drop ``None`` values from tables and arrays (an unset optional)."""
+    if isinstance(value, dict):
+        return {k: _drop_none(v) for k, v in value.items() if v is not None}
     if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {type(value).__name__} to TOML")
+        return [_drop_none(v) for v in value if v is not None]
+    return value
 
 
 def to_toml(data: dict, header: str = "") -> str:
-    """TOML text of a nested dict (tables, arrays of scalars, arrays of tables)."""
+    """TOML text of a nested dict, written by tomli-w, after ``header`` as ``#`` comment lines.
+
+    tomli-w (a maintained writer) replaced a hand-written one that could not write a table
+    inside an array of tables and emitted invalid TOML for strings with control characters.
+    """
+    import tomli_w
+
     lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
-
-    def table(prefix: str, d: dict):
-        scalars = {k: v for k, v in d.items() if not isinstance(v, dict) and not _is_table_list(v) and v is not None}
-        if prefix and (scalars or not d):
-            lines.append(f"\n[{prefix}]")
-        for k, v in scalars.items():
-            lines.append(f"{k} = {_toml_value(v)}")
-        for k, v in d.items():
-            if isinstance(v, dict):
-                table(f"{prefix}.{k}" if prefix else k, v)
-            elif _is_table_list(v):
-                for item in v:
-                    lines.append(f"\n[[{prefix + '.' if prefix else ''}{k}]]")
-                    for kk, vv in item.items():
-                        if vv is not None:
-                            lines.append(f"{kk} = {_toml_value(vv)}")
-
-    table("", data)
-    return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def _is_table_list(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+    body = tomli_w.dumps(_drop_none(data))
+    return "\n".join(lines) + ("\n\n" if lines else "") + body

@@ -43,7 +43,9 @@ from pavedem.fdm.grid import o_grid_for_spacing
 from pavedem.fdm.material import ElasticMaterial
 from pavedem.fdm.readout import core_axial_strain
 from pavedem.fdm.solver import FDMSolver
-from pavedem.fdm.yade_sensor import CONTACT_BIT, SELF_MASK, YadeSensorExchange, attach_sensor, build_surface, exchange_runner
+from pavedem.fdm.yade_sensor import (CONTACT_BIT, SELF_MASK, YadeSensorExchange, attach_sensor, build_surface,
+                                     exchange_runner)
+from pavedem.yade_scripts.runtime.files import atomic_write_text, json_dumps, write_json
 
 __all__ = ["DEFAULTS", "run_block", "start_in_yade", "finish_in_yade"]
 
@@ -110,21 +112,11 @@ def _adopt_pfacet_bonds(allowed_sphere_ids, surface: dict, kn: float) -> int:
 def run_block(params: dict | None = None) -> dict:
     """Build and run the coupled block in the current YADE session; returns the results."""
     from yade import O, Vector3, utils
-    from yade.wrapper import (
-        Bo1_PFacet_Aabb,
-        Bo1_Sphere_Aabb,
-        CohFrictMat,
-        ForceResetter,
-        Ig2_GridNode_GridNode_GridNodeGeom6D,
-        Ig2_Sphere_PFacet_ScGridCoGeom,
-        Ig2_Sphere_Sphere_ScGeom6D,
-        InsertionSortCollider,
-        InteractionLoop,
-        Ip2_CohFrictMat_CohFrictMat_CohFrictPhys,
-        Law2_ScGeom6D_CohFrictPhys_CohesionMoment,
-        Law2_ScGridCoGeom_CohFrictPhys_CundallStrack,
-        NewtonIntegrator,
-    )
+    from yade.wrapper import (Bo1_PFacet_Aabb, Bo1_Sphere_Aabb, CohFrictMat, ForceResetter,
+                              Ig2_GridNode_GridNode_GridNodeGeom6D, Ig2_Sphere_PFacet_ScGridCoGeom,
+                              Ig2_Sphere_Sphere_ScGeom6D, InsertionSortCollider, InteractionLoop,
+                              Ip2_CohFrictMat_CohFrictMat_CohFrictPhys, Law2_ScGeom6D_CohFrictPhys_CohesionMoment,
+                              Law2_ScGridCoGeom_CohFrictPhys_CundallStrack, NewtonIntegrator)
 
     p = dict(DEFAULTS, **(params or {}))
     r = p["radius_m"]
@@ -253,11 +245,9 @@ def main(argv: list[str]) -> None:
     """Entry point inside YADE: ``main([params.json, out.json])`` runs with those parameters."""
     params = json.loads(open(argv[0]).read()) if argv and argv[0] != "-" else {}
     result = run_block(params)
-    text = json.dumps(result, indent=2)
+    text = json_dumps(result)
     if len(argv) > 1:
-        with open(argv[1] + ".part", "w") as fh:
-            fh.write(text)
-        os.replace(argv[1] + ".part", argv[1])
+        atomic_write_text(argv[1], text)
     else:
         print(text)
 
@@ -285,7 +275,7 @@ def start_in_yade(params: dict, run_dir: str) -> subprocess.Popen:
         raise EngineMissingError("yade", "apt-get install yade")
     run = Path(run_dir)
     run.mkdir(parents=True, exist_ok=True)
-    (run / "params.json").write_text(json.dumps({**DEFAULTS, "exchange_log_csv": str(run / "exchange_log.csv"), **params}, indent=2))
+    write_json(run / "params.json", {**DEFAULTS, "exchange_log_csv": str(run / "exchange_log.csv"), **params})
     script = run / "coupled_block.py"
     script.write_text(_SCRIPT.format(root=str(_REPO_ROOT), params=str(run / "params.json"), out=str(run / "result.json")))
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +15,7 @@ from pavedem.verification import Check
 from pavedem.workflows.compare_metrics import METRICS, TOLERANCES, EngineTables, Figure
 from pavedem.workflows.compare_scenes import (SCENES, SIZES, compress_spec, scene_spec, settle_container, settle_spec,
                                               specimen_container)
+from pavedem.yade_scripts.runtime.files import write_json
 
 __all__ = ["Comparison", "run_comparisons", "write_report", "REPORT_NAME", "read_yade_tables",
            "read_liggghts_tables", "run_checks", "run_bench", "perturbed_spec"]
@@ -141,7 +141,7 @@ class Comparison:
             "checks": [dataclasses.asdict(c) for c in checks], "timings": times,
             "figures": [str(p.relative_to(out_dir)) for p in pngs], "extra": extra,
         }
-        (scene_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_jsonable) + "\n")
+        write_json(scene_dir / "summary.json", summary)
         return summary
 
 
@@ -150,14 +150,6 @@ def perturbed_spec(spec: dict, seed: int = 0, scale_m: float = 1.0e-12) -> dict:
     rng = np.random.default_rng(seed + 7919)
     pos = np.asarray(spec["particles"]["pos_m"], float)
     return dict(spec, particles=dict(spec["particles"], pos_m=(pos + rng.normal(scale=scale_m, size=pos.shape)).tolist()))
-
-
-def _jsonable(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(type(value).__name__)
 
 
 def _plot(scene_dir: Path, fig: Figure) -> Path:
@@ -191,9 +183,9 @@ def run_comparisons(scenes, out_dir, size: str = "small", seed: int = 0, liggght
     names = list(SCENES) if list(scenes) == ["all"] else list(scenes)
     makers = [Comparison(s, size=size, seed=seed, liggghts_procs=liggghts_procs, progress=progress,
                          timeout_s=timeout_s, bodies=bodies) for s in names]  # validates every name before any run
-    from pavedem.engines import find_liggghts, find_yade
+    from pavedem.engines import find_liggghts, require_yade
 
-    find_yade(), find_liggghts()  # both engines present before any run starts
+    require_yade(), find_liggghts()  # both engines present before any run starts
     out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
@@ -201,7 +193,7 @@ def run_comparisons(scenes, out_dir, size: str = "small", seed: int = 0, liggght
     doc = {"size": size, "seed": seed, "passed": all(r["passed"] for r in results), "scenes": results,
            "wall_time_s": time.time() - t0, "tolerances": TOLERANCES}
     doc["report"] = str(write_report(out_dir, doc))
-    (out_dir / "compare.json").write_text(json.dumps(doc, indent=2, default=_jsonable) + "\n")
+    write_json(out_dir / "compare.json", doc)
     return doc
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -13,6 +12,7 @@ from pathlib import Path
 
 from pavedem.engines import popen_engine, wait_or_kill
 from pavedem.errors import RunFailedError
+from pavedem.yade_scripts.runtime.files import json_dumps
 from pavedem.yade_scripts.runtime.progress import parse_record
 from pavedem.yade_scripts.writer import SCRIPT_NAME
 
@@ -34,9 +34,9 @@ class YadeProfile:
     threads: int = 1
 
     def argv(self, script: Path) -> list:
-        from pavedem.engines import find_yade
+        from pavedem.engines import require_yade
 
-        exe = find_yade().path if self.command == "yade" else self.command
+        exe = require_yade().path if self.command == "yade" else self.command
         return [exe, "-n", "-x", f"-j{self.threads}", str(script)]
 
 
@@ -79,8 +79,13 @@ class _Bar:
                 self.close()
                 self.stage = rec.get("stage")
                 self.bar = tqdm(total=1000, desc=str(self.stage), unit="‰", leave=True,
-                                bar_format="{desc:<22} {bar} {percentage:3.0f}% {elapsed}<{remaining}")
+                                bar_format="{desc:<22} {bar} {percentage:3.0f}% {elapsed}<{remaining} {postfix}")
             self.bar.n = int(1000 * float(rec.get("fraction", 0)))
+            if rec.get("stopped_early"):  # a stage that ends before its step budget: full bar and the reason
+                self.bar.n = self.bar.total
+                self.bar.set_postfix_str(str(rec.get("message", "ended early")), refresh=False)
+                self.close()
+                return
             self.bar.refresh()
         elif rec["kind"] in ("stage", "done", "error"):
             self.close()
@@ -121,7 +126,7 @@ def run_job(run_dir, timeout_s: float = 600.0, progress: bool = False, profile: 
                 rec = parse_record(line)
                 if rec is not None:
                     records.append(rec)
-                    rec_file.write(json.dumps(rec) + "\n")
+                    rec_file.write(json_dumps(rec, indent=None) + "\n")
                     rec_file.flush()
                     bar.update(rec)
                     if on_record is not None:

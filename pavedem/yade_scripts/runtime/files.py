@@ -5,11 +5,12 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write_bytes", "atomic_write_text", "write_json", "write_csv"]
+__all__ = ["atomic_write_bytes", "atomic_write_text", "write_json", "write_csv", "json_dumps", "json_ready"]
 
 
 def atomic_write_bytes(path, data: bytes) -> Path:
@@ -38,17 +39,45 @@ def atomic_write_text(path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def _jsonable(value):
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    if hasattr(value, "item"):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+def json_ready(obj):
+    """A copy of ``obj`` that strict JSON can hold: the one conversion of the whole project.
+
+    NumPy scalars and arrays become Python numbers and lists, NaN and infinities become
+    ``None`` (JSON has no NaN; JavaScript, jq and Go refuse a bare ``NaN``), tuples become
+    lists, dict keys strings, paths strings. Anything else raises ``TypeError`` naming its
+    place in the tree, so an object that cannot be written is found where it is made.
+    """
+    return _ready(obj, "$")
+
+
+def _ready(obj, where: str):
+    if obj is None or isinstance(obj, (bool, str)):
+        return obj
+    if isinstance(obj, int):
+        return int(obj)
+    if isinstance(obj, float):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {str(k): _ready(v, f"{where}.{k}") for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_ready(v, f"{where}[{i}]") for i, v in enumerate(obj)]
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if hasattr(obj, "dtype") and hasattr(obj, "tolist"):  # numpy scalar or array, without importing numpy
+        if getattr(obj.dtype, "kind", "") == "O":
+            raise TypeError(f"{where}: a numpy object array cannot be written as JSON")
+        return _ready(obj.tolist(), where)
+    raise TypeError(f"{where}: {type(obj).__name__} cannot be written as JSON")
+
+
+def json_dumps(obj, indent: int | None = 2) -> str:
+    """Strict JSON text of ``obj`` (through :func:`json_ready`; never a bare NaN)."""
+    return json.dumps(json_ready(obj), indent=indent, allow_nan=False)
 
 
 def write_json(path, obj) -> Path:
-    """Atomic JSON file (numpy arrays and scalars become lists and numbers)."""
-    return atomic_write_text(path, json.dumps(obj, indent=2, default=_jsonable) + "\n")
+    """Atomic strict JSON file (numpy values as Python values, NaN and infinities as null)."""
+    return atomic_write_text(path, json_dumps(obj) + "\n")
 
 
 def write_csv(path, header, rows) -> Path:

@@ -83,7 +83,11 @@ def run_steps(ctx, n_steps: int, label: str | None = None, chunk_steps: int | No
             on_chunk(done)
         stop = bool(stop_when(done)) if stop_when is not None else False
         ctx.loop_progress[key] = (done, stop or done >= n_steps)
-        emit("progress", stage=label, step=int(O.iter), fraction=min(1.0, done / n_steps), steps_done=done)
+        if stop and done < n_steps:  # ends early: the record says why, so a bar can close instead of stalling
+            emit("progress", stage=label, step=int(O.iter), fraction=done / n_steps, steps_done=done,
+                 stopped_early=True, message=f"converged at step {int(O.iter)} ({done} of at most {n_steps} steps)")
+        else:
+            emit("progress", stage=label, step=int(O.iter), fraction=min(1.0, done / n_steps), steps_done=done)
         if stop:
             break
         ctx.maybe_checkpoint()

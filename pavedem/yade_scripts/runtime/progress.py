@@ -3,29 +3,14 @@
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
+
+from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["MARKER", "emit", "parse_record"]
 
 MARKER = "@@pavedem "
-
-
-def _clean(value):
-    """JSON-safe copy: numpy scalars to Python, non-finite floats to strings."""
-    if hasattr(value, "item") and not isinstance(value, (list, tuple, dict)):
-        try:
-            value = value.item()
-        except (ValueError, AttributeError):
-            value = value.tolist()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    return value
 
 
 def emit(kind: str, **fields) -> None:
@@ -36,8 +21,8 @@ def emit(kind: str, **fields) -> None:
     ``done`` (the job finished).
     """
     record = {"kind": kind, "wall_s": round(time.time(), 3)}
-    record.update(_clean(fields))
-    sys.stdout.write(MARKER + json.dumps(record) + "\n")
+    record.update(fields)
+    sys.stdout.write(MARKER + json_dumps(record, indent=None) + "\n")
     sys.stdout.flush()
 
 
