@@ -180,6 +180,9 @@ def doctor_report() -> dict:
         "mpirun": find_mpirun().to_dict(),
     }
     if yade.found:
+        have = yade_version_tuple(yade.version)
+        report["yade"]["supported"] = have is None or have >= MIN_YADE_VERSION
+        report["yade"]["min_version"] = "%d.%02d" % MIN_YADE_VERSION
         try:
             report["yade"]["extra"] = probe_yade()
         except SetupError as exc:

@@ -178,3 +178,16 @@ def test_module_entry_point_exits_with_codes_not_tracebacks(tmp_path):
         assert "Traceback" not in proc.stderr
     strict_loads(subprocess.run([sys.executable, "-m", "pavedem", "cases", "--json"], capture_output=True,
                                 text=True, timeout=120).stdout)
+
+
+def test_a_stage_that_ends_early_closes_its_bar_with_the_reason(capsys):
+    from pavedem.yade_scripts.runner import _Bar
+
+    bar = _Bar(enabled=True)
+    bar.update({"kind": "stage", "name": "hold"})
+    bar.update({"kind": "progress", "stage": "stage 1 hold", "fraction": 0.02})
+    bar.update({"kind": "progress", "stage": "stage 1 hold", "fraction": 0.055, "stopped_early": True,
+                "message": "converged at step 1200 (550 of at most 10000 steps)"})
+    assert bar.bar is None  # closed, not left at 5 %
+    shown = capsys.readouterr().err.split("\r")[-1]
+    assert "100%" in shown and "converged at step 1200" in shown

@@ -31,3 +31,26 @@ def test_missing_engine_is_one_sentence_with_the_install_command_and_exit_3():
     proc = _doctor(env={"PAVEDEM_LIGGGHTS": "/nonexistent/liggghts"})
     assert proc.returncode == 3
     assert "apt-get install liggghts" in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_yade_older_than_the_verified_version_is_refused_with_exit_3(tmp_path):
+    """A YADE that reports an older version: doctor and a run both exit 3 naming the version needed."""
+    old = tmp_path / "yade"  # stands in for an old installation's `yade --version`; never runs a scene
+    old.write_text("#!/bin/sh\necho 'Yade version: 2019.01a'\n")
+    old.chmod(0o755)
+    env = {"PAVEDEM_YADE": str(old)}
+    proc = _doctor(env=env)
+    assert proc.returncode == 3 and "older than 2023.02" in proc.stderr, proc.stderr
+    run = subprocess.run([sys.executable, "-m", "pavedem", "specimen", "dfos-4pb", "--out", str(tmp_path / "spec")],
+                         capture_output=True, text=True, env={**os.environ, **env}, timeout=120)
+    assert run.returncode == 3 and "older than 2023.02" in run.stderr and "Traceback" not in run.stderr
+    assert not (tmp_path / "spec").exists()  # refused before anything is written
+
+
+def test_yade_version_text_is_read_as_year_and_month():
+    from pavedem.engines import MIN_YADE_VERSION, yade_version_tuple
+
+    assert yade_version_tuple("2023.02a") == (2023, 2) >= MIN_YADE_VERSION
+    assert yade_version_tuple("2018.02b") < MIN_YADE_VERSION
+    assert yade_version_tuple("2024.1") == (2024, 1)
+    assert yade_version_tuple("git-7a1b2c3") is None and yade_version_tuple(None) is None

@@ -52,10 +52,12 @@ def _maker(args):
 
 def _pb(args) -> int:
     from pavedem.analysis.atomic import json_dumps
+    from pavedem.engines import require_yade
     from pavedem.report.calibration import format_summary
     from pavedem.runs import new_run
 
     maker = _maker(args).validate()  # exit 2 before anything is written
+    require_yade()  # exit 3 (missing or too old) before anything is written
     if args.out:
         out = Path(args.out)
         if out.exists() and (not out.is_dir() or any(out.iterdir())):

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pavedem.engines import INSTALL_HINT, doctor_report
+from pavedem.engines import INSTALL_HINT, doctor_report, require_yade
 from pavedem.errors import EngineMissingError
 from pavedem.yade_scripts.runtime.files import json_dumps
 
@@ -31,6 +31,10 @@ def _doctor(args) -> int:
             if not args.json:
                 raise EngineMissingError(name, INSTALL_HINT[name])
             return 3
+    if not report["yade"]["supported"]:
+        if not args.json:
+            require_yade()  # raises the SetupError that says which version is needed
+        return 3
     return 0
 
 

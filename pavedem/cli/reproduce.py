@@ -7,6 +7,7 @@ from pathlib import Path
 
 from pavedem.cli.cases import add_case_arguments
 from pavedem.config import PRESETS, load_case
+from pavedem.engines import require_yade
 from pavedem.errors import InputError
 from pavedem.runs import new_run
 from pavedem.workflows.steps import STEP_TIME_LIMIT_S
@@ -61,6 +62,7 @@ def _workers(args, default: int) -> int:
 
 def _make_run(maker, kind: str, case, args, inputs: dict):
     """Open the run directory, make the study in it, print the summary as JSON if asked."""
+    require_yade()  # exit 3 (missing or too old) before anything is written
     run = new_run(kind, case.name, inputs, case.seed, root=args.root, run_id=args.out_id, exist_ok=args.resume_ok)
     run.update(execution={"timeout_s": maker.timeout_s, "workers": getattr(maker, "workers", None)})
     # under --json stdout carries the JSON document alone; messages go to stderr

@@ -72,6 +72,7 @@ def summary_text(s: dict) -> str:
 
 
 def _specimen(args) -> int:
+    from pavedem.engines import require_yade
     from pavedem.runs import new_run
     from pavedem.workflows.specimen import make_specimen, specimen_inputs
 
@@ -79,6 +80,7 @@ def _specimen(args) -> int:
     if args.seed is not None and args.seed < 0:
         raise InputError("--seed", args.seed, "a non-negative integer")
     inputs = specimen_inputs(case, seed=args.seed)
+    require_yade()  # exit 3 (missing or too old) before anything is written
     if args.out:
         out = Path(args.out)
         run = new_run("specimen", "", inputs, inputs["seed"], root=out.parent, run_id=out.name)
