@@ -109,7 +109,7 @@ def _at(series: dict, key: str, t_s: float) -> float:
 
 
 def _norm(series, prefix):
-    return np.sqrt(sum(np.asarray(series[prefix + c]) ** 2 for c in "xyz"))
+    return np.sqrt(sum(np.asarray(series[prefix + c], float) ** 2 for c in "xyz"))
 
 
 def _mode(res) -> float:
@@ -147,7 +147,7 @@ def checks_for(name: str, res: dict, p: dict) -> list:
     elif name == "sine":
         w = 2 * math.pi * p["frequency_hz"]
         params = _burgers("normal")
-        t, f = np.asarray(res["t"]), np.asarray(res["fn"])
+        t, f = np.asarray(res["t"], float), np.asarray(res["fn"], float)
         window = t >= p["duration_s"] - 2.0 / p["frequency_hz"]
         # the recorded force at t belongs to the overlap at the start of that step
         amp, phase = _fit_sine(t[window] - DT_S, f[window], w, _relax_rates(*params))
@@ -165,14 +165,14 @@ def checks_for(name: str, res: dict, p: dict) -> list:
             add((f"M(t={t_s:.3g} s) {label}", p["theta_rad"] * float(analytic.relaxation_stiffness(t_s - DT_S, *params)),
                  sign * _at(res, key, t_s), "N m"))
     elif name == "pb_stiffness":
-        un, fn = np.asarray(res["un"]) - res["un"][0], np.asarray(res["fn"])
+        un, fn = np.asarray(res["un"], float) - res["un"][0], np.asarray(res["fn"], float)
         comp, tens = un > 0.2 * p["disp_m"], un < -0.2 * p["disp_m"]
         add(("compression stiffness kl+kb", _kl() + _kb(), float(np.polyfit(un[comp], fn[comp], 1)[0]), "N/m"))
         add(("tension stiffness kb", _kb(), float(np.polyfit(un[tens], fn[tens], 1)[0]), "N/m"))
     elif name in ("pb_tension", "pb_bending"):
         radius, area, inertia, _ = _bond_geometry()
         if name == "pb_tension":
-            add(("tensile force at failure", PBOND["tensile_pa"] * area, float(np.max(-np.asarray(res["fn"]))), "N"))
+            add(("tensile force at failure", PBOND["tensile_pa"] * area, float(np.max(-np.asarray(res["fn"], float))), "N"))
         else:
             add(("bending moment at failure", PBOND["tensile_pa"] * inertia / radius, float(np.max(_norm(res, "mb"))),
                  "N m"))
@@ -190,11 +190,11 @@ def checks_for(name: str, res: dict, p: dict) -> list:
     elif name in ("pb_post_failure", "linear"):
         model = p["pbond"] if name == "pb_post_failure" else p["linear"]
         kl = _kl(model)
-        fn, un, fs = np.asarray(res["fn"]), np.asarray(res["un"]), _norm(res, "fs")
+        fn, un, fs = np.asarray(res["fn"], float), np.asarray(res["un"], float), _norm(res, "fs")
         n_pre = p["preload_steps"] // res.get("record_every", 1)
         if name == "linear":
             add(("normal stiffness kn = A E*/L", kl, float(fn[n_pre] / un[n_pre]), "N/m"))
-            x = np.asarray(res["x1"])
+            x = np.asarray(res["x1"], float)
             slip = model["friction"] * model["kratio"] * p["disp_m"]  # shear displacement at sliding
             elastic = (x > 0.05 * slip) & (x < 0.5 * slip)
             add(("shear stiffness kn/kratio", kl / model["kratio"], float(np.polyfit(x[elastic], fs[elastic], 1)[0]),
@@ -207,23 +207,23 @@ def checks_for(name: str, res: dict, p: dict) -> list:
         model = p["burgers"]
         if name.endswith("tension"):
             add(("tensile force at failure = normal strength", model["normal_strength_n"],
-                 float(np.max(-np.asarray(res["fn"]))), "N"))
+                 float(np.max(-np.asarray(res["fn"], float))), "N"))
             add(("failure mode (2 = tension)", 2.0, _mode(res), ""))
         else:
             add(("shear force at failure = shear strength", model["shear_strength_n"],
                  float(np.max(_norm(res, "fs"))), "N"))
             add(("failure mode (3 = shear)", 3.0, _mode(res), ""))
     elif name == "burgers_no_tension":
-        un, fn = np.asarray(res["un"]), np.asarray(res["fn"])
+        un, fn = np.asarray(res["un"], float), np.asarray(res["fn"], float)
         add(("precondition: overlap left at the end", 5e-6, float(un[-1]), "m"))
         add(("largest tension while overlapping (0 = none)", 0.0, float(np.max(np.maximum(-fn[un > 0], 0.0))), "N"))
         add(("force after retraction (creep offset > overlap)", 0.0, float(fn[-1]), "N"))
     elif name == "burgers_slider":
-        fn, fs = np.asarray(res["fn"]), _norm(res, "fs")
+        fn, fs = np.asarray(res["fn"], float), _norm(res, "fs")
         add(("sliding shear force = mu Fn", p["burgers"]["friction"] * float(fn[-1]), float(fs[-1]), "N"))
     elif name == "new_contact":
         # a contact formed during the run gets its pair's unbonded model: linear, no tension
-        un, fn, alive = (np.asarray(res[k]) for k in ("un", "fn", "alive"))
+        un, fn, alive = (np.asarray(res[k], float) for k in ("un", "fn", "alive"))
         n = p["ramp_steps"] // res.get("record_every", 1)
         add(("unbonded normal stiffness kl", _kl(), float(fn[n] / un[n]), "N/m"))
         add(("bonds in the run (0 = never bonded)", 0.0, float(res["ext"]["breakage"]["bonds_initial"]), ""))
