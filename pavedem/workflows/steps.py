@@ -8,6 +8,7 @@ from pathlib import Path
 
 from pavedem.yade_scripts.reader import read_records
 from pavedem.yade_scripts.runner import RunResult, run_job
+from pavedem.yade_scripts.runtime.files import json_dumps
 from pavedem.yade_scripts.runtime.checkpoint import latest_checkpoint
 from pavedem.yade_scripts.writer import JOB_NAME, write_job
 
@@ -46,7 +47,7 @@ def yade_step(run_dir, name: str, job: str, params: dict, seed: int = 0, timeout
     same = False
     if job_file.exists():
         old = json.loads(job_file.read_text())
-        same = {k: old.get(k) for k in wanted} == json.loads(json.dumps(wanted))
+        same = {k: old.get(k) for k in wanted} == json.loads(json_dumps(wanted))  # as the job file holds it
     if same and step_finished(step_dir):
         return RunResult(step_dir, 0, 0.0, read_records(step_dir))
     if not (same and latest_checkpoint(step_dir) is not None):
