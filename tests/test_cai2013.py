@@ -204,6 +204,12 @@ def test_study_writes_figures_tables_and_report(tiny_study):
     assert (run.path / "volumetric_strain_normal.png").is_file()
     text = (run.path / "report.md").read_text()
     assert "3.19 MPa" in text and "0.325" in text and "Radial strain" in text and "inertia bound" in text
+    # the lab's figures beside pavedem's with the relative error; the readings and assumptions stated
+    assert "DEM vs lab" in text and "within 10 % of the lab peak" in text and "(paper 5.5, " in text
+    assert "not calibrated" not in text
+    assert "at a constant strain rate of 0.005 s-1" in text and "the contact bond governs breakage" in text
+    assert summary["platen"]["friction"] == 0.7 and "friction 0.7, no bond. An assumption" in text
+    assert summary["moments"] and not summary["moments_without_bond"]
     # the specimen's shortfalls are stated: the floater pass's leftovers, particles touching nothing at loading
     floaters = summary["floater_pass"][0]
     assert f"{floaters['remaining_floaters']} after {floaters['rounds']} rounds" in text

@@ -105,6 +105,9 @@ class BurgersSpec(_ModelBase):
     cks_ns_m: float = Field(0.0, ge=0, description="Kelvin dashpot (shear)")
     modulus_form: bool = False
     moments: bool = Field(True, description="bending and twisting through a virtual bond (Cai et al. 2013)")
+    moments_without_bond: bool = Field(
+        False, description="keep bending and twisting where no contact bond is intact (broken, never bonded, "
+                           "formed during the run); default: they go with the contact bond (Cai et al. 2013)")
     radius_mult: float = Field(0.25, gt=0, description="virtual bond radius / smaller ball radius (lambda)")
     normal_strength_n: Strength = Field(0.0, description="contact-bond normal strength (0 = no bond)")
     shear_strength_n: Strength | None = Field(None, description="contact-bond shear strength (default = normal)")
@@ -116,7 +119,11 @@ ContactModel = Annotated[Union[LinearSpec, ParallelBondSpec, BurgersSpec], Field
 
 
 class StrengthRate(StrictModel):
-    """Rate scaling of bond strengths ``(rate / rate0)^n`` (Cai et al. 2013: n = 0.325, rate0 = 5e-4 1/s)."""
+    """Rate scaling of bond strengths ``(rate / rate0)^n``.
+
+    Cai et al. (2013): n = 0.325; the strengths are given at the rate the model was tuned at,
+    rate0 = 0.005 1/s (not the lab fit's 0.0005 1/s).
+    """
 
     rate_1_s: float = Field(gt=0, description="strain rate of the test")
     rate0_1_s: float = Field(gt=0, description="reference strain rate")

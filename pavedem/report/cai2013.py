@@ -13,6 +13,11 @@ __all__ = ["write_outputs", "STRAIN_LEVELS", "strain_levels"]
 # breakage positions are shown by the axial strain at which the bond broke (the paper's 0.5 % and 1 %)
 STRAIN_LEVELS = (0.005, 0.01, 0.02, 0.05)
 
+# Sensitivity of the built-in case's readings the paper does not fix, measured on the quick preset at
+# 0.005 1/s (seed 1, normal strengths; docs/results/cai2013-quick/README.md): the relative change of
+# the peak stress when one value is changed from the built-in case. Stated in every report.
+QUICK_SENSITIVITY = {"platen_friction_0": 4.874 / 5.462 - 1, "moments_without_bond": 6.503 / 5.462 - 1}
+
 
 def strain_levels(final_strain: float) -> tuple:
     """The front view's strain levels: those of STRAIN_LEVELS below the final strain, then the final strain."""
@@ -160,6 +165,15 @@ def _fmt(v, scale=1.0, digits=3):
     return "n/a" if v is None else f"{v * scale:.{digits}g}"
 
 
+def _rel(value, reference) -> str:
+    """Relative error of ``value`` against ``reference``, e.g. ``+3.1 %``."""
+    return "n/a" if value is None or not reference else f"{100 * (value / reference - 1):+.1f} %"
+
+
+def _yes(flag) -> str:
+    return "n/a (one rate)" if flag is None else ("yes" if flag else "no")
+
+
 def _span(values, fmt: str) -> str:
     lo, hi = fmt.format(min(values)), fmt.format(max(values))
     return lo if lo == hi else f"{lo}-{hi}"
@@ -212,18 +226,66 @@ def _failing_runs(summary) -> str:
         "of records)" for r in low) + "."
 
 
+def _sensitivity(key: str) -> str:
+    """``changes the quick preset's 0.005 1/s peak by -10.8 %`` from QUICK_SENSITIVITY (or: not measured)."""
+    v = QUICK_SENSITIVITY.get(key)
+    return ("has not been measured" if v is None
+            else f"changes the quick preset's 0.005 1/s peak by {100 * v:+.1f} %")
+
+
+def _strength_rate_md(sr) -> str:
+    line = (f"- Bond strengths: the case's values hold at {sr['rate0_1_s']:g} 1/s and scale with the lab rate as "
+            f"(r / {sr['rate0_1_s']:g})^{sr['exponent']:g}.")
+    if abs(sr["rate0_1_s"] - 0.005) < 1e-12:
+        line += (" The paper gives its 50 N strengths without a rate; they belong to the model it tuned at "
+                 "0.005 1/s (\"chosen by trial and error ... at a constant strain rate of 0.005 s-1\"), scaled with "
+                 "\"the previously justified power-law exponent (n) of 0.325\". The 0.0005 1/s of its Eq. 2 is the "
+                 "reference of the lab peak-stress fit, not of the strengths.")
+    return line
+
+
+def _moments_md(summary) -> str:
+    if not summary.get("moments", True):
+        return "- Bending and twisting: off (no virtual bond)."
+    if summary.get("moments_without_bond"):
+        return ("- Bending and twisting (the virtual bond) on every contact, bonded or not, broken or new "
+                "(`moments_without_bond = true`; not the paper's reading, under which they go with the contact bond).")
+    return ("- Bending and twisting (the virtual bond) go with the contact bond: removed when it breaks, absent on "
+            "never-bonded contacts and on contacts formed during the run. The paper: \"nor can the virtual bond "
+            "break; the contact bond governs breakage\", and its model's broken or new contacts lack the lab's "
+            "visco-elastic behaviour \"in compression, shear and torsion\" (pavedem takes only the torsion and "
+            "bending from that: such contacts keep the Burgers law in compression and shear). The other reading "
+            f"(`moments_without_bond = true`: moments on every contact) {_sensitivity('moments_without_bond')}.")
+
+
+def _platen_md(platen) -> str:
+    if not platen:
+        return "- Platen contacts: as in the case file (not given in the paper)."
+    stiff = (f"kn = {platen['kn_n_m']:.3g} N/m, ks = {platen['ks_n_m']:.3g} N/m" if platen.get("kn_n_m")
+             else f"E* = {platen.get('emod_pa', 0):.3g} Pa, kn/ks = {platen.get('kratio', 1):g}")
+    return (f"- Platen contacts: {platen['kind']}, {stiff}, friction {platen['friction']:g}, no bond. An assumption: "
+            "the paper gives no platen properties. The built-in friction 0.7 is the paper's particle friction "
+            "(platens as rough as the particle contacts: unlubricated ends). Sensitivity: platen friction 0 "
+            f"{_sensitivity('platen_friction_0')}.")
+
+
 def _report_md(summary, test, specimens) -> str:
     lab = summary["lab"]
     sr = summary["strength_rate"]
     preset = f"{summary['preset']} preset" if summary["preset"] else "the case's own parameters"
     lines = [f"# cai2013-csr: uniaxial constant-strain-rate compression ({preset})", "",
              "Cai, McDowell and Airey (2013), Granular Matter 15. Lab figures from the case file: peak stress "
-             f"sigma0 = {lab['sigma0_pa'] / 1e6:g} MPa at {lab['rate0_1_s']:g} 1/s, exponent n = {lab['exponent']:g}.",
+             f"sigma0 = {lab['sigma0_pa'] / 1e6:g} MPa at {lab['rate0_1_s']:g} 1/s, exponent n = {lab['exponent']:g}; "
+             "the paper's specimen: coordination 5.5, solids 70 %. Each is given beside pavedem's with the relative "
+             "error (pavedem / reference - 1).",
              "", "## Specimen", "",
-             f"{summary['particles']} spheres (paper: about 6,000 at full size); mean coordination "
-             f"{summary['mean_coordination']:.2f} (paper 5.5; particle-particle contacts of the finished specimen, "
-             f"after the floater pass and the final re-equilibration); solid fraction "
-             f"{100 * summary['solid_fraction']:.1f} % (paper 70 %).", ""] + _floater_lines(summary) + [
+             f"{summary['particles']} spheres (paper: about 6,000 at full size"
+             + (f", {_rel(summary['particles'], 6000)}" if summary["preset"] == "paper" else "") + "); mean coordination "
+             f"{summary['mean_coordination']:.2f} (paper {summary['paper_mean_coordination']:g}, "
+             f"{_rel(summary['mean_coordination'], summary['paper_mean_coordination'])}; particle-particle contacts "
+             f"of the finished specimen, after the floater pass and the final re-equilibration); solid fraction "
+             f"{100 * summary['solid_fraction']:.1f} % (paper {100 * summary['paper_solid_fraction']:g} %, "
+             f"{_rel(summary['solid_fraction'], summary['paper_solid_fraction'])}).", ""] + _floater_lines(summary) + [
              "| class (mm) | radius (mm) | count by Eq. 1 | built |", "|---|---|---|---|"]
     for c in specimens[0].get("classes", []):
         lines.append(f"| {c['lower_mm']:g}-{c['upper_mm']:g} | {c['radius_mm']:.3g} | {c['count_eq1']} | "
@@ -233,13 +295,14 @@ def _report_md(summary, test, specimens) -> str:
     for strength, s in summary["by_strength"].items():
         lines += [f"### {strength} bond strengths", "",
                   "| rate (1/s) | time factor F | DEM peak (MPa) | sd over seeds (MPa) | strain at peak (%) | "
-                  "its sd (%) | peaked | lab (MPa) | DEM / lab |", "|---|---|---|---|---|---|---|---|---|"]
+                  "its sd (%) | peaked | lab (MPa) | DEM / lab | DEM vs lab |", "|---|---|---|---|---|---|---|---|---|---|"]
         for p in s["per_rate"]:
             lines.append(f"| {p['rate_1_s']:g} | {p['time_factor']:.4g} | {p['peak_stress_pa'] / 1e6:.3f} | "
                          f"{_fmt(p['peak_stress_sd_pa'], 1e-6)} | {100 * p['strain_at_peak']:.2f} | "
                          f"{_fmt(p['strain_at_peak_sd'], 100)} | "
                          f"{'yes' if p['peaked_all'] else 'no (still rising at the final strain)'} | "
-                         f"{p['lab_peak_pa'] / 1e6:.3f} | {p['ratio_to_lab']:.2f} |")
+                         f"{p['lab_peak_pa'] / 1e6:.3f} | {p['ratio_to_lab']:.2f} | "
+                         f"{_rel(p['peak_stress_pa'], p['lab_peak_pa'])} |")
         fit = s["fit"]
         lines += ["", f"Log-log fit: sigma0 = {_fmt(fit['sigma0_pa'], 1e-6)} MPa at {lab['rate0_1_s']:g} 1/s, "
                       f"n = {_fmt(fit['exponent'])} (R2 {_fmt(fit['r2'])}); lab n = {lab['exponent']:g}. "
@@ -248,10 +311,19 @@ def _report_md(summary, test, specimens) -> str:
             e = np.asarray(s["exponent_per_seed"])
             lines += [f"Exponent over {len(e)} seeds: mean {e.mean():.3f}, sample sd {e.std(ddof=1):.3f} "
                       "(sd columns: sample standard deviation over the seeds).", ""]
-        at0 = [p for p in s["per_rate"] if abs(p["rate_1_s"] - lab["rate0_1_s"]) < 1e-12]
-        if at0:
-            close.append(f"{strength}: peak at {lab['rate0_1_s']:g} 1/s is {at0[0]['peak_stress_pa'] / 1e6:.3f} MPa "
-                         f"({100 * (at0[0]['ratio_to_lab'] - 1):+.0f} % against {lab['sigma0_pa'] / 1e6:g} MPa)")
+        for p in s["per_rate"]:
+            close.append(f"{strength}: peak at {p['rate_1_s']:g} 1/s is {p['peak_stress_pa'] / 1e6:.3f} MPa against "
+                         f"the lab's {p['lab_peak_pa'] / 1e6:.3f} MPa ({_rel(p['peak_stress_pa'], p['lab_peak_pa'])}"
+                         + ("" if p["peaked_all"] else "; a lower bound") + ")")
+        within = [p for p in s["per_rate"] if abs(p["ratio_to_lab"] - 1) <= 0.10]
+        outside = [p for p in s["per_rate"] if abs(p["ratio_to_lab"] - 1) > 0.10]
+        close.append(f"{strength}: within 10 % of the lab peak at "
+                     + (", ".join(f"{p['rate_1_s']:g}" for p in within) + " 1/s" if within else "no rate")
+                     + ("; not at " + ", ".join(f"{p['rate_1_s']:g}" for p in outside) + " 1/s" if outside else ""))
+        strains = ", ".join(f"{100 * p['strain_at_peak']:.2f}" for p in s["per_rate"])
+        rates = ", ".join(f"{p['rate_1_s']:g}" for p in s["per_rate"])
+        close.append(f"{strength}: the strain at peak falls as the rate rises (lab: yes): "
+                     f"{_yes(s.get('strain_at_peak_falls_with_rate'))} ({strains} % at {rates} 1/s)")
         if not s["all_peaked"]:
             late = ", ".join(f"{p['rate_1_s']:g}" for p in s["per_rate"] if not p["peaked_all"])
             close.append(f"{strength}: at {late} 1/s the stress still rose at the final strain "
@@ -261,9 +333,9 @@ def _report_md(summary, test, specimens) -> str:
             close.append(f"{strength}: fitted n = {fit['exponent']:.3f} against {lab['exponent']:g} "
                          f"({100 * (fit['exponent'] / lab['exponent'] - 1):+.0f} %)")
     lines += ["## How close to the lab", ""] + [f"- {c}" for c in close] + [
-        "", "The contact parameters are the paper's (Table 3) applied to this package's Burgers law; they are not "
-        "calibrated here. Where the figures above differ from the lab's by more than about 10 %, reaching them "
-        "(specimen size, Km/Kk/Cm/Ck, bond strengths, density scaling, time factor) is left to the user.", "",
+        "", "The contact parameters are the case file's (the built-in case: the paper's Table 3 and its bond "
+        "strengths, at the rate the paper tuned them at), run through this package's Burgers law; nothing is "
+        "fitted to the lab figures here.", "",
         "## Runs and quasi-static checks", "",
         "| strength | seed | rate (1/s) | steps | wall (s) | equilibrium before loading | bonds broken before "
         "loading | quasi-static records | inertia bound (% of peak) | dilation onset (%) | volume back at (%) | "
@@ -289,8 +361,9 @@ def _report_md(summary, test, specimens) -> str:
                   + _failing_runs(summary), "",
               "## Method and assumptions", "",
               f"- Time scaling `{test.time_scaling}` (McDowell et al. 2009): lab rate r is modelled at the platen "
-              "rate r F with the Burgers viscosities divided by F; the table gives F per rate. Bond strengths scale "
-              f"with the lab rate, (r / {sr['rate0_1_s']:g})^{sr['exponent']:g}.",
+              "rate r F with the Burgers viscosities divided by F; the table gives F per rate.",
+              _strength_rate_md(sr),
+              _moments_md(summary),
               f"- Density scaling x{test.density_scaling:g}, local damping {test.damping:g}, no gravity; "
               f"viscous step <= {test.visc_eps:g} of the fastest Burgers time constant.",
               "- Axial stress: mean of the top and bottom platen forces over the mould cross-section pi R^2 "
@@ -312,7 +385,7 @@ def _report_md(summary, test, specimens) -> str:
               "without mass scaling the schemes differ by inertia only, bounded by rho c v / 2 in stress "
               "(rho the bulk density, c = sqrt(E_t / rho) with E_t the curve's largest slope, v the platen closing "
               "speed; the runs table gives it per run; local damping keeps the actual error below it).",
-              "- Platen contacts: linear, as in the case file (not given in the paper).", "",
+              _platen_md(summary.get("platen")), "",
               "## Files", "",
               "`peaks.csv`, `curves_<strength>_seed-<s>_rate-<r>.csv`, `breaks_*.csv` and `breaks_*.vtu` "
               "(ParaView points with the strain at break), `stress_strain_*.png`, `stress_radial_strain_*.png`, "

@@ -18,7 +18,7 @@ from pavedem.workflows.steps import STEP_TIME_LIMIT_S, execution_option, yade_st
 from pavedem.yade_scripts.reader import job_wall_s, read_csv, read_json
 
 __all__ = ["CsrTest", "CaiCsr", "csr_test", "time_factor", "csr_params", "read_csr", "peak_of", "dilation_of",
-           "power_law_fit", "inertia_bound", "make_from_run", "strength_rate_law", "STRENGTHS"]
+           "power_law_fit", "inertia_bound", "make_from_run", "strength_rate_law", "contact_readings", "STRENGTHS"]
 
 STRENGTHS = ("normal", "weibull")
 
@@ -102,6 +102,17 @@ def strength_rate_law(case, test: CsrTest) -> dict:
     job = case.contacts.to_job()
     sr = job.get("strength_rate") or {"rate0_1_s": test.lab_rate0_1_s, "exponent": test.lab_exponent}
     return {"rate0_1_s": float(sr["rate0_1_s"]), "exponent": float(sr["exponent"])}
+
+
+def contact_readings(case) -> dict:
+    """What the report states of the case's contacts: the platen model, and whether bending and
+    twisting outlive the contact bond (``moments_without_bond``; Cai et al.: they go with it)."""
+    pairs = case.contacts.to_job()["pairs"]
+    burgers = [e["model"] for e in pairs["aggregate-aggregate"] if e["model"]["kind"] == "burgers"]
+    platen = [e["model"] for e in pairs.get("aggregate-wall", [])]
+    return {"platen": platen[0] if len(platen) == 1 else None,
+            "moments": any(b["moments"] for b in burgers),
+            "moments_without_bond": any(b["moments"] and b["moments_without_bond"] for b in burgers)}
 
 
 def _contacts(case, test: CsrTest, rate_1_s: float, strength: str) -> dict:
@@ -353,13 +364,18 @@ def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float
                                  "all_peaked": all(p["peaked_all"] for p in per_rate),
                                  "peak_rises_with_rate": (bool(all(np.diff([p["peak_stress_pa"]
                                                                             for p in per_rate[::-1]]) > 0))
-                                                          if len(per_rate) > 1 else None)}
+                                                          if len(per_rate) > 1 else None),
+                                 # the lab: "the strain at peak falls as the rate rises"
+                                 "strain_at_peak_falls_with_rate": (bool(all(np.diff([p["strain_at_peak"]
+                                                                                      for p in per_rate]) > 0))
+                                                                    if len(per_rate) > 1 else None)}
     return {
         "case": case.name, "preset": case.preset, "seeds": len(specimens),
         "rates_1_s": list(test.rates_1_s), "final_strain": test.final_strain, "time_scaling": test.time_scaling,
         "by_strength": by_strength,
         "lab": {"sigma0_pa": test.lab_peak_pa, "rate0_1_s": test.lab_rate0_1_s, "exponent": test.lab_exponent},
         "strength_rate": strength_rate_law(case, test),
+        **contact_readings(case),
         "floater_pass": [dict((s.get("packing") or {}).get("floaters") or {}, seed=s["seed"],
                               particles_below_min_contacts=s.get("stats", {}).get("particles_below_min_contacts"))
                          for s in specimens],

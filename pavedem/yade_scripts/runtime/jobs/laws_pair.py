@@ -169,14 +169,18 @@ def new_contact(ctx, p):
 
 
 def path(ctx, p):
-    """Sphere 1 follows ``segments`` [[steps, vx, vz], ...] of constant velocity (m/s)."""
+    """Sphere 1 follows ``segments`` [[steps, vx, vz], ...] of constant velocity (m/s).
+
+    A segment may add ``w_bend, w_twist`` (rad/s): relative rotation rates about x (bending)
+    and about the normal z (twisting), shared -1/2, +1/2 between the spheres (no slip).
+    """
     s = _scene(ctx, p, p[p["model_key"]], gap_m=p.get("gap_m", 0.0), bond_now=p.get("bond_now", True))
     ends = np.cumsum([seg[0] for seg in p["segments"]]) * p["dt_s"]
 
     def vel(t):
         j = min(int(np.searchsorted(ends, t)), len(ends) - 1)
-        _, vx, vz = p["segments"][j]
-        return ((vx, 0, vz), (0, 0, 0), (0, 0, 0))
+        _, vx, vz, wb, wt = (list(p["segments"][j]) + [0.0, 0.0])[:5]
+        return ((vx, 0, vz), (-wb / 2, 0, -wt / 2), (wb / 2, 0, wt / 2))
     s.velocity = vel
     return _run(ctx, s, int(sum(seg[0] for seg in p["segments"])), "path")
 

@@ -180,7 +180,10 @@ def _build(ctx, p):
     half = p["platen_size_factor"] * float(mould["radius_m"])
     bottom = _platen(0.0, half, wall)
     top = _platen(float(mould["height_m"]), half, wall)
-    O.engines = bonded_engines(1.0, 0.0, p["damping"], always_use_moment_law=True)
+    # the law's always_use_moment_law stays off unless the contact model keeps moments without a bond
+    # (LawExtension.attach sets it then): with it on, a contact formed in the run would carry Ip2's
+    # moments (kr ~ 40 x the virtual bond's) until its first pass, and a bond broken in shear its own
+    O.engines = bonded_engines(1.0, 0.0, p["damping"])
     O.dt = 0.0  # a bookkeeping step: nothing moves (its motion would not scale with the density)
     O.step()  # create the contacts of the packing; step 5 of the paper: bond them all
     end_bonding()

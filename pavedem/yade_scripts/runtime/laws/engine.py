@@ -122,8 +122,10 @@ class LawExtension:
         engines.insert(pos, runner)
         O.engines = engines
         self._runner = runner
-        if any(isinstance(m, BurgersModel) and m.moments for m in self.table.models):
-            # Cai's virtual bond keeps bending and twisting after the contact bond breaks
+        if any(isinstance(m, BurgersModel) and m.moments and m.moments_without_bond for m in self.table.models):
+            # moments on contacts without an intact bond (cohesionBroken): YADE's moment law must
+            # run for them too. Otherwise the law's default (off) stops the moments at the step a
+            # contact bond breaks, and never-bonded and new contacts carry none (Cai et al. 2013)
             law = self._law()
             if law is not None:
                 law.always_use_moment_law = True

@@ -317,7 +317,10 @@ class BurgersGroup(_Group):
         vals.update({k: v * t for k, v in zip(("kms", "cms", "kks", "cks"), shear)})
         vals.update({
             "fb": sec.inertia_m4 / sec.area_m2, "ft": sec.polar_m4 / sec.area_m2,
-            "tension": np.full(n, float(model.tension)), "moments": np.full(n, float(model.moments)),
+            "tension": np.full(n, float(model.tension)),
+            # the virtual bond lives with the contact bond (Cai et al. 2013) unless moments_without_bond
+            "moments": (model.moments & ((np.asarray(strengths["normal_n"]) > 0) | model.moments_without_bond))
+            .astype(float),
             "u_d": np.zeros(n), "u_k": np.zeros(n),
             "v_uks": np.zeros((n, 3)), "v_ukb": np.zeros((n, 3)), "v_ukt": np.zeros((n, 3)),
             "normal_n": strengths["normal_n"], "shear_n": strengths["shear_n"],
@@ -365,6 +368,7 @@ class BurgersGroup(_Group):
                 ext.record_break(self, i, kn_.FAILED_SHEAR)
                 phys[j].fragile = False
                 phys[j].normalAdhesion = BIG if self.tension[i] > 0 else 0.0
+            self.drop_moments([int(live[j]) for j in broken], ext)
         # normal: YADE may have clipped tension in unbonded contacts (plastic unp): follow it
         un = np.array([g.penetrationDepth for g in geom])
         unp_own = self.u_d[live] + self.u_k[live]
@@ -391,6 +395,31 @@ class BurgersGroup(_Group):
             self._relax(sub, live[mom], "moment_twist", "v_ukt", self.ft[live[mom]], ("kms", "cms", "kks", "cks"),
                         h_s, None, ext)
         ext.guard(self, live, fn, fs)
+
+    def drop_moments(self, idx: list, ext) -> None:
+        """End bending and twisting on contacts ``idx`` whose contact bond broke.
+
+        Cai et al. (2013): the virtual bond cannot break, "the contact bond governs
+        breakage". Stiffnesses, stored moments and their Kelvin states go; YADE has already
+        stopped the moment law at the breaking step (``cohesionBroken`` with the law's
+        ``always_use_moment_law`` off) but keeps the stored moments. Contacts of a model with
+        ``moments_without_bond`` keep theirs. Touches only the contacts that broke.
+        """
+        from yade import Vector3
+
+        models = ext.table.models
+        for i in idx:
+            if not self.moments[i] or models[int(self.model[i])].moments_without_bond:
+                continue
+            self.moments[i] = 0.0
+            self.v_ukb[i] = 0.0
+            self.v_ukt[i] = 0.0
+            p = self.phys[i]
+            p.kr = 0.0
+            p.ktw = 0.0
+            p.momentRotationLaw = False
+            p.moment_bending = Vector3(0, 0, 0)
+            p.moment_twist = Vector3(0, 0, 0)
 
     def _relax(self, phys, idx, attr, state_name, scale, names, h_s, normal, ext):
         """Relax an incremental vector (shear force or moment) by its Burgers viscous increment.

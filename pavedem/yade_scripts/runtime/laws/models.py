@@ -111,9 +111,12 @@ class BurgersModel:
     Creep compliance ``J(t) = 1/Km + t/Cm + (1 - exp(-t Kk/Ck))/Kk``.
     Bending and twisting (Cai et al. 2013): a virtual bond of radius
     ``R = radius_mult * min(r1, r2)`` scales every normal parameter by ``I/A = R^2/4`` for
-    bending and every shear parameter by ``J/A = R^2/2`` for twisting (``moments``).
-    Optional contact-bond strengths in N (``normal_strength_n``, ``shear_strength_n``; 0 =
-    no bond) with friction coefficient ``friction`` once unbonded; ``tension`` allows
+    bending and every shear parameter by ``J/A = R^2/2`` for twisting (``moments``). The
+    virtual bond goes with the contact bond (Cai: "the contact bond governs breakage"):
+    contacts without an intact contact bond (broken, never bonded, formed during the run)
+    carry no moment unless ``moments_without_bond``. Optional contact-bond strengths in N
+    (``normal_strength_n``, ``shear_strength_n``; 0 = no bond) with friction coefficient
+    ``friction`` once unbonded; ``tension`` allows
     tension in unbonded contacts (PFC's flag, off by default). With ``modulus_form`` the
     eight parameters are moduli (Pa, Pa s), multiplied per contact by ``t = A/L``,
     ``A = pi min(r1, r2)^2``, ``L = r1 + r2`` (Yi et al. 2021, Eqs. 1-8).
@@ -131,6 +134,7 @@ class BurgersModel:
     cks_ns_m: float = 0.0
     modulus_form: bool = False
     moments: bool = True
+    moments_without_bond: bool = False
     radius_mult: float = 0.25
     normal_strength_n: Strength = Strength()
     shear_strength_n: Strength | None = None
