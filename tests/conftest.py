@@ -42,3 +42,23 @@ TINY_BEAM = [
 def tiny_beam_overrides():
     """``--set`` overrides that shrink the dfos-4pb case to a tiny beam (tests of its workflows)."""
     return list(TINY_BEAM)
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory, tiny_beam_overrides):
+    """The tiny dfos-4pb study, once per session through the command line with --json.
+
+    Shared by its workflow tests (test_dfos_workflow) and the CLI contract tests (stdout, strict files).
+    """
+    from test_cli_contract import run_cli
+
+    root = tmp_path_factory.mktemp("dfos")
+    args = ["reproduce", "dfos-4pb", "--root", str(root), "--out-id", "tiny", "--timeout-h", "0.5", "--json"]
+    for item in tiny_beam_overrides:
+        args += ["--set", item]
+    code, stdout, stderr = run_cli(args)
+    assert code == 0, stderr
+    run_dir = root / "dfos-4pb" / "tiny"
+    (run_dir.parent / "tiny.stdout").write_text(stdout)
+    (run_dir.parent / "tiny.stderr").write_text(stderr)
+    return run_dir, args

@@ -11,14 +11,10 @@ pytestmark = [pytest.mark.engine, pytest.mark.usefixtures("yade_available")]
 
 
 @pytest.fixture(scope="module")
-def tiny_json_run(tmp_path_factory, tiny_beam_overrides):
-    root = tmp_path_factory.mktemp("contract")
-    argv = ["reproduce", "dfos-4pb", "--root", root, "--out-id", "tiny", "--timeout-h", "0.5", "--json"]
-    for item in tiny_beam_overrides:
-        argv += ["--set", item]
-    code, stdout, stderr = run_cli(argv)
-    assert code == 0, stderr
-    return root / "dfos-4pb" / "tiny", stdout, stderr
+def tiny_json_run(tiny_run):
+    """The tiny dfos-4pb study of test_dfos_workflow, made once with --json: its directory, stdout, stderr."""
+    run_dir, _ = tiny_run
+    return run_dir, (run_dir.parent / "tiny.stdout").read_text(), (run_dir.parent / "tiny.stderr").read_text()
 
 
 def test_reproduce_json_stdout_is_the_summary_alone(tiny_json_run):

@@ -13,16 +13,6 @@ pytestmark = [pytest.mark.engine, pytest.mark.usefixtures("yade_available")]
 
 
 
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory, tiny_beam_overrides):
-    root = tmp_path_factory.mktemp("dfos")
-    args = ["reproduce", "dfos-4pb", "--root", str(root), "--out-id", "tiny", "--no-progress", "--timeout-h", "0.5"]
-    for item in tiny_beam_overrides:
-        args += ["--set", item]
-    assert main(args) == 0
-    return root / "dfos-4pb" / "tiny", args
-
-
 def test_both_conditions_give_a_coefficient_and_the_files(tiny_run):
     run_dir, _ = tiny_run
     summary = json.loads((run_dir / "summary.json").read_text())
