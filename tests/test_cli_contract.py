@@ -191,3 +191,20 @@ def test_a_stage_that_ends_early_closes_its_bar_with_the_reason(capsys):
     assert bar.bar is None  # closed, not left at 5 %
     shown = capsys.readouterr().err.split("\r")[-1]
     assert "100%" in shown and "converged at step 1200" in shown
+
+
+def test_packaging_metadata_matches_what_the_code_needs():
+    """tomllib needs Python 3.11; an SPDX string ``license`` needs setuptools 77; both declared."""
+    import re
+
+    from packaging.specifiers import SpecifierSet
+
+    meta = tomllib.loads((Path(__file__).resolve().parent.parent / "pyproject.toml").read_text())
+    python = SpecifierSet(meta["project"]["requires-python"])
+    assert "3.10.12" not in python and "3.11.0" in python
+    if isinstance(meta["project"].get("license"), str):
+        setuptools = next(r for r in meta["build-system"]["requires"] if r.startswith("setuptools"))
+        low = re.search(r">=\s*(\d+)", setuptools)
+        assert low and int(low.group(1)) >= 77, setuptools
+    assert any(d.startswith("statsmodels") for d in meta["project"]["dependencies"])  # the ANOVA needs it
+    assert any(d.startswith("tomli-w") for d in meta["project"]["dependencies"])  # `pavedem init` needs it
