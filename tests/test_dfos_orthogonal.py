@@ -87,6 +87,8 @@ def test_report_of_the_papers_own_numbers_finds_the_papers_conclusion(tmp_path):
     assert fields["nearest_one"]["run"] == "run05"  # |0.9791 - 1| is the smallest in Table 9
     report = (tmp_path / "report.md").read_text()
     assert "the same as the paper's" in report
+    assert "| run05 | 1200 | 4 | 6 | 0.9791 | - | yes | 0.9791 | +0.0 % |" in report  # beside Table 9, relative error
+    assert "sensor modulus 0.7751 vs 0.7751 (+0.0 %)" in report
     assert (tmp_path / "analysis" / "anova.csv").is_file()
     ours = pd.read_csv(tmp_path / "analysis" / "anova.csv").set_index("source")
     paper = pd.read_csv(tmp_path / "analysis-paper" / "anova.csv").set_index("source")

@@ -145,3 +145,27 @@ def test_reproduce_refuses_bad_input(argv, tmp_path, capsys):
     assert main(["reproduce", "yi2021-dynmod", "--root", str(tmp_path), *argv]) == 2
     assert not any(tmp_path.iterdir())  # nothing written
     assert "expected" in capsys.readouterr().err
+
+
+def test_report_states_the_lab_figures_beside_the_dem():
+    """The report's lab comparison from a synthetic summary: errors, no lab phase, the ageing rise beside Table 7."""
+    from pavedem.report.yi2021 import _report_md
+
+    lab = {("none", 10.0): 7728e6, ("none", 1.0): 3942e6, ("8d", 10.0): 8232e6, ("8d", 1.0): 4681e6}
+    points = []
+    for (ageing, f), lab_pa in lab.items():
+        dem = 0.5 * lab_pa
+        points.append({"ageing": ageing, "frequency_hz": f, "dynamic_modulus_pa": dem, "phase_angle_deg": 10.0,
+                       "lab_dynamic_modulus_pa": lab_pa, "error_vs_lab_pct": 100 * (dem / lab_pa - 1),
+                       "time_scale": 500.0 / f, "steps_per_cycle": 1000.0, "theta": 0.1, "inertia_estimate": 0.01,
+                       "bottom_over_top_force_amplitude": 1.0, "platen_contact_kept": True, "quasi_static": True,
+                       "cpu_s": 1.0})
+    summary = {"case": "yi2021-dynmod", "preset": "quick", "n_spheres": 100, "n_contacts": 300, "dt_s": 1e-7,
+               "simulated_frequency_hz": 500.0, "damping": 0.05, "seating_cycles": 0.5, "n_cycles": 4,
+               "fit_cycles": 3.0, "law_passes_per_cycle": None, "points": points,
+               "modulus_rises_with_frequency": {"none": True, "8d": True}, "wall_time_s": 1.0, "yade_cpu_s": 4.0}
+    report = _report_md(None, summary)
+    assert "mean |error| 50.0 %" in report and "-50.0 %" in report
+    assert "no phase angle" in report
+    # lab 10 Hz: 8232 / 7728 - 1 = +6.5 %; the DEM at half the lab rises the same
+    assert "- 10 Hz: DEM |E*| none -> 8d +6.52 %; lab +6.5 %." in report

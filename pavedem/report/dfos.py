@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pavedem.analysis.atomic import atomic_write_json, save_png
 from pavedem.yade_scripts.runtime.files import atomic_write_text, write_csv
 from pavedem.report.figures import pyplot
 
-__all__ = ["write_outputs", "STUDY_TRENDS"]
+__all__ = ["write_outputs", "roller_friction_md", "STUDY_TRENDS"]
 
 STUDY_TRENDS = (
     "The study reports a correction coefficient above 1 for the 3000 MPa, 6 mm sensor (the stiff sensor "
@@ -111,6 +113,81 @@ def _fit(run, results, span) -> None:
     save_png(fig, run.path / f"reference_vs_dfos_span-{span * 1000:.0f}mm.png")
 
 
+def _rel(ours: float, ref: float) -> str:
+    """Relative error of ``ours`` against ``ref`` in percent, signed."""
+    return f"{100 * (ours / ref - 1):+.1f} %"
+
+
+def _friction_text(values) -> str:
+    values = sorted(set(round(v, 6) for v in values))
+    return " / ".join(f"{v:g}" for v in values)
+
+
+def roller_friction_md(friction: dict, measured: dict | None = None) -> str:
+    """One report line: the friction the ball-roller contacts had, as recorded in the run.
+
+    "Frictionless" or "with friction" says what acted at the end (the measured values when
+    the job recorded them), the pair list what the job's parameters gave.
+
+    ``friction``: :func:`pavedem.workflows.bending.roller_friction` of the job's parameters;
+    ``measured``: the job's ``roller_contacts`` (friction on the real ball-roller contacts at
+    the end of the job; None for runs made before it was recorded).
+    """
+    pairs = "; ".join(f"{pair} {_friction_text(v['friction'])} ({v['source']})" for pair, v in friction.items())
+    values = [f for v in friction.values() for f in v["friction"]]
+    held = measured and measured.get("n_contacts")
+    ran = [measured["friction_min"], measured["friction_max"]] if held else values
+    kind = "frictionless" if all(f == 0 for f in ran) else "with friction"
+    line = f"- Rollers: fixed facet cylinders, {kind}: friction coefficient of the ball-roller contacts {pairs}"
+    line += " (the job's parameters)"
+    if held:
+        lo, hi = ran
+        span = f"{lo:g}" if lo == hi else f"{lo:g} to {hi:g}"
+        line += f"; as YADE held them on the {measured['n_contacts']} ball-roller contacts at the end of Condition I: {span}"
+        if not all(any(math.isclose(m, f, abs_tol=1e-9) for f in values) for m in (lo, hi)):
+            line += (" (**not the contact law's**: contacts that left and touched a roller again between two passes "
+                     "of the law extension kept YADE's stock CohFrictPhys, friction and stiffness from the job's materials; column `roller_friction_mean` of "
+                     "`stages_*.csv` per stage)")
+    return line + "."
+
+
+def _zone_md(maker, results) -> str:
+    zones = ", ".join(sorted({f"+-{r['zone_half_length_m'] * 1000:g} mm (loading span {r['loading_span_m'] * 1000:g} mm)"
+                              for r in results}))
+    given = "zone_half_length_m" in maker.case.test
+    how = ("set in the case (`test.zone_half_length_m`), the same for every span" if given else
+           "half the loading span (the default: it follows the loading rollers)")
+    p = results[0]["condition_I"]["params"]
+    depth_mm = (p["beam"]["height_m"] - p["core"]["z_m"]) * 1000
+    return (f"- Pure bending zone around mid-span: {zones}, {how}. The study: \"the mean strain of the pure bending "
+            "zone (-50 mm to +50 mm around mid-span)\" with its loading rollers 100 mm apart, i.e. the span between "
+            "the loading rollers; no margin is taken from the rollers (their load concentration is on the top face, "
+            f"{depth_mm:.0f} mm above the core line).")
+
+
+def _paper_coefficient_md(case, coefficient) -> list:
+    """The paper's figures nearest this sensor (Table 9 at its modulus), with the relative error."""
+    from pavedem.report.dfos_orthogonal import paper_table9
+
+    table = paper_table9()
+    level = table[np.isclose(table["modulus_pa"], case.sensor.modulus_pa)]
+    lines = ["- The case file gives no coefficient, load or beam modulus for the study's base sensor "
+             f"({case.sensor.section}, {case.sensor.modulus_pa / 1e6:g} MPa) nor for the 50 and 150 mm spans; "
+             "its Table 9 (the orthogonal sweep, rectangular sections) is the nearest set of figures."]
+    if len(level) and coefficient is not None:
+        mean = float(level["coefficient"].mean())
+        lines.append(f"- Table 9 at {case.sensor.modulus_pa / 1e6:g} MPa (sections 4-10 mm, runs "
+                     f"{', '.join(str(int(r)) for r in level['run'])}): K avg {mean:.4f}, range "
+                     f"{level['coefficient'].min():.4f} to {level['coefficient'].max():.4f}; pavedem "
+                     f"{coefficient:.4f} ({_rel(coefficient, mean)} against K avg).")
+    return lines
+
+
+def _slenderness(r) -> float:
+    p = r["condition_I"]["params"]
+    return p["rollers"]["support_span_m"] / p["beam"]["height_m"]
+
+
 def _report_md(run, maker, results, summary) -> str:
     case = maker.case
     cc = summary["correction_coefficient"]
@@ -120,14 +197,19 @@ def _report_md(run, maker, results, summary) -> str:
                   f"{cc['with_intercept']:.4f}; mean R² {cc['r2']:.4f}; {summary['seeds']} seed(s).", ""]
     else:
         lines += ["**No coefficient: every run failed its quasi-static checks (see below).**", ""]
-    lines += ["## Runs", "", "| seed | loading span (mm) | k (origin) | 95 % CI | k (intercept) | R² | quasi-static |",
-              "|---|---|---|---|---|---|---|"]
+    e_beam, e_sensor = summary["beam_modulus_pa_condition_I"], summary["sensor_modulus_pa"]
+    lines += [f"Effective beam modulus (Condition I, load against mid-span deflection, four-point bending closed "
+              f"form without shear deflection): **{e_beam / 1e6:.1f} MPa**, beside the sensor's "
+              f"{e_sensor / 1e6:g} MPa (sensor / beam {e_sensor / e_beam:.0f}).", ""]
+    lines += ["## Runs", "", "| seed | loading span (mm) | zone (mm) | k (origin) | 95 % CI | k (intercept) | R² | "
+              "beam E, I / II (MPa) | quasi-static |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         c = r["coefficient"]
         qs = "yes" if r["quasi_static_I"] and r["quasi_static_II"] else "**no (not used)**"
-        lines.append(f"| {r['seed']} | {r['loading_span_m'] * 1000:.0f} | {c['through_origin']:.4f} | "
-                     f"{c['through_origin_ci'][0]:.4f} to {c['through_origin_ci'][1]:.4f} | {c['with_intercept']:.4f} | "
-                     f"{c['r2']:.4f} | {qs} |")
+        lines.append(f"| {r['seed']} | {r['loading_span_m'] * 1000:.0f} | +-{r['zone_half_length_m'] * 1000:g} | "
+                     f"{c['through_origin']:.4f} | {c['through_origin_ci'][0]:.4f} to {c['through_origin_ci'][1]:.4f} | "
+                     f"{c['with_intercept']:.4f} | {c['r2']:.4f} | {r['beam_modulus_pa_condition_I'] / 1e6:.1f} / "
+                     f"{r['beam_modulus_pa_condition_II'] / 1e6:.1f} | {qs} |")
     first = results[0]
     lines += ["", "## Model", "",
               f"- Particles: Condition I {summary['particles_condition_I']}, Condition II "
@@ -136,20 +218,27 @@ def _report_md(run, maker, results, summary) -> str:
               f"{summary['engine_wall_s_condition_II']:.0f} s ({summary['ms_per_step_condition_I']:.2f} and "
               f"{summary['ms_per_step_condition_II']:.2f} ms per step); this command {summary['wall_time_s']:.0f} s "
               "(finished steps of a resumed run are not run again).",
-              f"- Time scaling: rollers at {case.test.get('speed_m_s', 0.05)} m/s in the DEM instead of the lab's "
-              "50 mm/min; each 0.3 mm stage is followed by a hold until the quasi-static checks pass "
-              "(rate-independent linear and parallel-bond contacts, so the loading rate does not enter the physics).",
+              f"- Time scaling: rollers at {first['condition_I']['params']['loading']['speed_m_s']:g} m/s in the DEM "
+              "instead of the lab's 50 mm/min; each 0.3 mm stage is followed by a hold until the quasi-static checks "
+              "pass (rate-independent linear and parallel-bond contacts, so the loading rate does not enter the physics).",
               "- Quasi-static checks per stage (tables `stages_*.csv`): support reaction vs applied load, "
               "YADE's unbalanced-force ratio, kinetic energy over the rollers' work; a run failing them is "
               "reported and not used for the coefficient.",
               f"- Stage records of seed {first['seed']}: max reaction imbalance "
               f"{np.nanmax(first['condition_I']['stages']['reaction_imbalance']):.3g} (I), "
               f"{np.nanmax(first['condition_II']['stages']['reaction_imbalance']):.3g} (II).",
+              roller_friction_md(summary["roller_friction"], first["condition_I"]["summary"].get("roller_contacts"))
+              + " The study's Table 7 gives its wall contacts (the rollers) friction 0.5 and kn = ks = 1e8 N/m.",
+              _zone_md(maker, results),
+              "- Effective beam modulus: E = (P / delta) a (3 L^2 - 4 a^2) / (48 I), I = b h^3 / 12, a = (L - l) / 2, "
+              "P / delta the slope through the origin of the total roller load against the mid-span deflection of "
+              "the bottom layer over the stages (`pavedem.workflows.bending.beam_modulus_pa`); shear deflection "
+              f"neglected (support span / depth {_slenderness(first):.3g}), so an apparent modulus, a lower bound of "
+              "the flexural one.",
               "", "## Assumptions taken from the case file", "",
               "- Binder 4.9 % by mass, bulk specific gravity 2.45, air voids 4.0 % (not legible in the source).",
               "- Table 7 strengths printed in 'MPa' used as Pa; sensor-mortar bonds take mortar-mortar values, "
               "sensor-aggregate bonds aggregate-mortar values.",
-              "- Rollers are frictionless facet cylinders (real rollers turn freely).",
               "- Condition I is the same mixture (same seed) without the channel; its reference strain is the "
               "slope of the x-displacement of the particles in the layer at the core height over the pure bending zone.",
               "", "## Comparison with the study", "", STUDY_TRENDS, ""]
@@ -159,10 +248,12 @@ def _report_md(run, maker, results, summary) -> str:
         lines.append(f"- Coefficient above 1: {'yes' if cc['through_origin'] > 1 else 'no'} "
                      f"({cc['through_origin']:.3f}).")
     lines.append(f"- Condition II stiffer (higher load at the last stage in every run): {'yes' if stiffer else 'no'} "
-                 f"({', '.join(f'{a:.0f} N vs {b:.0f} N' for a, b in ld)}).")
+                 f"({', '.join(f'{a:.0f} N vs {b:.0f} N ({_rel(b, a)})' for a, b in ld)}); the study says "
+                 "\"significantly\" stiffer and gives no load.")
+    lines += _paper_coefficient_md(case, cc["through_origin"])
     lines += ["", "## Files", "", "`summary.json`, `stages_*.csv`, `zone_strains_*.csv`, `load_displacement_*.png`, "
               "`strain_profiles_*.png`, `reference_vs_dfos_*.png`, and per condition its YADE step directory "
-              "(`script.py`, `engine.log`, VTK files)."]
+              "(`job.json`, `script.py`, `engine.log`, VTK files)."]
     return "\n".join(lines) + "\n"
 
 
@@ -196,11 +287,10 @@ def write_outputs(run, maker, results, summary) -> None:
         r["ofdr"] = _ofdr(run, maker, r)
         for cond in ("I", "II"):
             final_state_vtk(r[f"condition_{cond}"]["dir"])
-    zone_half = float(maker.case.test.get("zone_half_length_m", 0.05))
     for span in sorted({r["loading_span_m"] for r in results}):
         _load_displacement(run, results, span)
         _fit(run, results, span)
     for r in results:
-        _profiles(run, r, zone_half)
+        _profiles(run, r, r["zone_half_length_m"])
     atomic_write_json(run.path / "summary.json", summary)
     atomic_write_text(run.path / "report.md", _report_md(run, maker, results, summary))

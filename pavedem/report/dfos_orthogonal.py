@@ -116,6 +116,25 @@ def _anova_rows(res) -> list:
     return out
 
 
+def _ranges_side_by_side(ours, paper) -> list:
+    """(factor, R of pavedem, R of the paper) in the order of pavedem's ranking."""
+    r_paper = paper.ranges.set_index("factor")["R"]
+    return [(f.factor, float(f.R), float(r_paper[f.factor])) for f in ours.ranges.itertuples(index=False)]
+
+
+def _run_setup_md(summary) -> list:
+    """The zone and the roller friction the reference run recorded (absent in summaries made before)."""
+    from pavedem.report.dfos import roller_friction_md
+
+    out = []
+    if summary.get("zone_half_length_m") is not None:
+        out.append(f"- Pure bending zone: mid-span +-{summary['zone_half_length_m'] * 1000:g} mm (the span between "
+                   "the loading rollers unless the case sets `test.zone_half_length_m`).")
+    if summary.get("roller_friction"):
+        out.append(roller_friction_md(summary["roller_friction"]))
+    return out
+
+
 def _report(summary, table, means, ours, paper, paper_table) -> str:
     lines = [f"# dfos-orthogonal: L16(4^3) sweep of the sensor design ({summary['case']}, preset {summary['preset']})",
              "",
@@ -132,7 +151,10 @@ def _report(summary, table, means, ours, paper, paper_table) -> str:
                   f"{'the same as' if rank[0] == prank[0] else 'different from'} the paper's. Significant at 0.05: "
                   f"{', '.join(LABELS[f] for f in summary['significant']) or 'none'} (paper: "
                   f"{', '.join(LABELS[f] for f in summary['paper_significant']) or 'none'}). R² {ours.r2:.3f} "
-                  f"(paper {paper.r2:.3f}).", ""]
+                  f"(paper {paper.r2:.3f}).", "",
+                  "Range R per factor, pavedem against the paper's Table 9 (relative error): " + "; ".join(
+                      f"{LABELS[f]} {r_ours:.4f} vs {r_paper:.4f} ({100 * (r_ours / r_paper - 1):+.1f} %)"
+                      for f, r_ours, r_paper in _ranges_side_by_side(ours, paper)) + ".", ""]
     near, pnear = summary["nearest_one"], summary["paper_nearest_one"]
     if near:
         lines += [f"Coefficient nearest 1: {near['run']} ({near['coefficient']:.4f}; {near['modulus_pa'] / 1e6:g} MPa, "
@@ -143,13 +165,16 @@ def _report(summary, table, means, ours, paper, paper_table) -> str:
     lines += [f"Effective beam modulus of Condition I (from load and mid-span deflection, shear deflection "
               f"neglected): {moduli}; the swept sensor moduli are 300-3000 MPa.", "",
               PAPER_CONCLUSION, "", "## Runs", "",
-              "| run | modulus (MPa) | width (mm) | height (mm) | pavedem k | sd over seeds | quasi-static | paper k |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| run | modulus (MPa) | width (mm) | height (mm) | pavedem k | sd over seeds | quasi-static | paper k | "
+              "error vs paper |",
+              "|---|---|---|---|---|---|---|---|---|"]
     pk = {f"run{int(r):02d}": c for r, c in zip(paper_table["run"], paper_table["coefficient"])}
     for r in means.itertuples(index=False):
         sd = "-" if not np.isfinite(r.coefficient_sd) else f"{r.coefficient_sd:.4f}"
+        ref = pk.get(r.run, float("nan"))
+        err = f"{100 * (r.coefficient / ref - 1):+.1f} %" if np.isfinite(ref) else "-"
         lines.append(f"| {r.run} | {r.modulus_pa / 1e6:g} | {r.width_m * 1e3:g} | {r.height_m * 1e3:g} | "
-                     f"{r.coefficient:.4f} | {sd} | {'yes' if r.all_quasi_static else '**no**'} | {pk.get(r.run, float('nan')):.4f} |")
+                     f"{r.coefficient:.4f} | {sd} | {'yes' if r.all_quasi_static else '**no**'} | {ref:.4f} | {err} |")
     for res, title in ((ours, "pavedem"), (paper, "paper's Table 9 (same method)")):
         if res is None:
             continue
@@ -174,6 +199,7 @@ def _report(summary, table, means, ours, paper, paper_table) -> str:
               "- Condition II of each run rebuilds the specimen with the same seed (same aggregate draw) and the "
               "run's channel. With several seeds, the ANOVA takes the mean coefficient per design run.",
               "- Runs that fail their quasi-static checks are marked in the table and still enter the ANOVA.",
+              *_run_setup_md(summary),
               "", "## Files", "",
               "`runs.csv` (every batch run), `coefficients.csv` (per design run, beside the paper), "
               "`analysis/` and `analysis-paper/` (`anova.csv`, `range_levels.csv`, `ranges.csv`, `analysis.json`, "

@@ -106,6 +106,11 @@ def _report_md(maker, summary) -> str:
                      f"{p['theta']:.3f} | {100 * p['inertia_estimate']:.2f} % | "
                      f"{p['bottom_over_top_force_amplitude']:.3f} | {'yes' if p['platen_contact_kept'] else 'NO'} | "
                      f"{p['cpu_s']:.0f} |")
+    errors = [abs(p["error_vs_lab_pct"]) for p in pts if p["error_vs_lab_pct"] is not None]
+    if errors:
+        lines += ["", f"Against the lab's |E*| (the paper's Table 7, MPa, as in the case file): mean |error| "
+                  f"{sum(errors) / len(errors):.1f} %, largest {max(errors):.1f} % over {len(errors)} point(s). "
+                  "Table 7 gives no phase angle, so the DEM phase angles have no lab figure beside them."]
     dynamic = [p for p in pts if not p["quasi_static"] or not p["platen_contact_kept"]]
     if dynamic:
         lines += ["", "**Not quasi-static or platen contact lost** (bottom/top force amplitude off 1 by more than "
@@ -122,10 +127,29 @@ def _report_md(maker, summary) -> str:
                    if lo["lab_dynamic_modulus_pa"] and hi["lab_dynamic_modulus_pa"] else "")
             lines.append(f"- {ageing}: DEM |E*| {lo['frequency_hz']:g} -> {hi['frequency_hz']:g} Hz "
                          f"{100 * (hi['dynamic_modulus_pa'] / lo['dynamic_modulus_pa'] - 1):+.3g} %{lab}.")
+    lines += _ageing_rise_md(pts)
     lines += ["", f"Paper: {STUDY_TRENDS}", "", *_burgers_md(summary.get("burgers", {})), "",
               "Parallel bonds from the paper's calibration lines inverted with Table 4 and strengths from Table 6.",
               "", f"Wall time {summary['wall_time_s']} s; YADE CPU time {summary['yade_cpu_s']} s.", ""]
     return "\n".join(lines)
+
+
+def _ageing_rise_md(pts) -> list:
+    """Per frequency: the DEM |E*| from the least to the most aged state beside the lab's (Table 7)."""
+    order = list(dict.fromkeys(p["ageing"] for p in pts))
+    if len(order) < 2:
+        return []
+    lines = ["", "Modulus rises with ageing (" + " -> ".join(order) + "):"]
+    for f in sorted({p["frequency_hz"] for p in pts}, reverse=True):
+        by_a = {p["ageing"]: p for p in pts if p["frequency_hz"] == f}
+        if order[0] not in by_a or order[-1] not in by_a:
+            continue
+        lo, hi = by_a[order[0]], by_a[order[-1]]
+        lab = (f"; lab {100 * (hi['lab_dynamic_modulus_pa'] / lo['lab_dynamic_modulus_pa'] - 1):+.1f} %"
+               if lo["lab_dynamic_modulus_pa"] and hi["lab_dynamic_modulus_pa"] else "")
+        lines.append(f"- {f:g} Hz: DEM |E*| {order[0]} -> {order[-1]} "
+                     f"{100 * (hi['dynamic_modulus_pa'] / lo['dynamic_modulus_pa'] - 1):+.3g} %{lab}.")
+    return lines
 
 
 def _burgers_md(burgers: dict) -> list:

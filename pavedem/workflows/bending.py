@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
+import numpy as np
 from pydantic import Field, model_validator
 
 from pavedem.config.validation import StrictModel, validate_model
 from pavedem.errors import InputError, OutputUnreadableError
 from pavedem.workflows.steps import yade_step
 from pavedem.yade_scripts.reader import read_csv, read_json, read_records
+from pavedem.yade_scripts.writer import JOB_NAME
 
-__all__ = ["BendingTest", "bending_test", "bending_params", "bending_step", "read_bending"]
+__all__ = ["BendingTest", "bending_test", "bending_params", "bending_step", "read_bending", "roller_friction",
+           "beam_modulus_pa", "step_beam_modulus_pa"]
 
 
 class BendingTest(StrictModel):
@@ -40,7 +44,9 @@ class BendingTest(StrictModel):
     gravity: bool = True
     timestep_safety: float = Field(0.4, gt=0, le=1)
     density_scaling: float = Field(1.0, gt=0)
-    zone_half_length_m: float = Field(0.050, gt=0, description="pure bending zone: mid-span +- this")
+    zone_half_length_m: float | None = Field(
+        None, gt=0, description="pure bending zone: mid-span +- this (default half the loading span: the zone "
+                                "between the loading rollers)")
     profile_window_m: float = Field(0.020, gt=0, description="gauge length of the DEM strain profile")
     reaction_tolerance: float = Field(0.05, gt=0)
     unbalanced_tolerance: float = Field(0.05, gt=0)
@@ -54,6 +60,16 @@ class BendingTest(StrictModel):
                              f"{self.support_span_m}")
         return self
 
+    @property
+    def zone_half_m(self) -> float:
+        """Half length of the pure-bending zone used (m): the case's value, else half the loading span."""
+        return self.loading_span_m / 2 if self.zone_half_length_m is None else self.zone_half_length_m
+
+    @property
+    def zone_source(self) -> str:
+        """Where the zone came from: ``"case"`` (given) or ``"loading span"`` (the default)."""
+        return "loading span" if self.zone_half_length_m is None else "case"
+
 
 def bending_test(case) -> BendingTest:
     """The validated `[test]` section of ``case``, checked against the beam and the sensor."""
@@ -66,9 +82,10 @@ def bending_test(case) -> BendingTest:
                          f"rollers inside the beam: support span + roller diameter <= length {mould.length_m} m")
     if test.roller_length_m < mould.width_m:
         raise InputError("test.roller_length_m", test.roller_length_m, f"at least the beam width {mould.width_m} m")
-    if 2 * test.zone_half_length_m > test.loading_span_m + 1e-12:
+    if 2 * test.zone_half_m > test.loading_span_m + 1e-12:
         raise InputError("test.zone_half_length_m", test.zone_half_length_m,
-                         f"a zone within the loading rollers (<= {test.loading_span_m / 2} m)")
+                         f"a zone within the loading rollers (<= {test.loading_span_m / 2:g} m for the loading span "
+                         f"{test.loading_span_m:g} m); leave it unset and the zone follows the loading span")
     return test
 
 
@@ -94,7 +111,7 @@ def bending_params(case, test: BendingTest, specimen_npz, sensor: dict | None = 
         "timestep_safety": test.timestep_safety,
         "density_scaling": test.density_scaling,
         "core": {"z_m": core_z, "radius_m": core_r},
-        "zone_half_length_m": test.zone_half_length_m,
+        "zone_half_length_m": test.zone_half_m,
         "profile_window_m": test.profile_window_m,
         "law_pass_interval": test.law_pass_interval,
         "sensor": sensor,
@@ -109,15 +126,89 @@ def bending_step(run_dir, name: str, params: dict, seed: int, progress: bool = T
 
 
 def read_bending(step_dir) -> dict:
-    """The results of a four-point bending step: summary, stage table and strain profiles."""
+    """The results of a four-point bending step: summary, stage table, strain profiles and the job's parameters."""
     step_dir = Path(step_dir)
     for name in ("summary.json", "stages.csv", "strain_profiles.csv"):
         if not (step_dir / name).is_file():
             raise OutputUnreadableError(f"the bending step finished without {name} in {step_dir}")
     out = {"summary": read_json(step_dir, "summary.json"), "stages": read_csv(step_dir, "stages.csv"),
-           "profiles": read_csv(step_dir, "strain_profiles.csv"), "dir": step_dir}
+           "profiles": read_csv(step_dir, "strain_profiles.csv"), "dir": step_dir,
+           "params": read_json(step_dir, JOB_NAME)["params"]}
     done = [r for r in read_records(step_dir) if r.get("kind") == "done"]
     out["wall_s"] = float(done[-1]["wall_s_job"]) if done else float("nan")
     if (step_dir / "dfos_profiles.csv").is_file():
         out["dfos_profiles"] = read_csv(step_dir, "dfos_profiles.csv")
     return out
+
+
+# ball phases that can touch a roller (the sensor lies inside the beam and never does)
+_ROLLER_PAIRS = ("aggregate-wall", "mortar-wall")
+
+
+def roller_friction(params: dict) -> dict:
+    """Friction coefficient of the ball-roller contacts of a bending job, from its recorded parameters.
+
+    With a contact-law table (``params["contacts"]``) the law extension gives every contact of
+    a pair with a law that law's friction (``aggregate-wall``, ``mortar-wall``; a pair of
+    several models gets each model's, listed); a pair without a law keeps YADE's stock
+    CohFrictPhys, whose friction is ``tan(min(beam angle, roller angle))`` of the job's
+    materials (``params["material"]`` over the job's defaults). Without a table every pair
+    is stock.
+
+    Returns
+    -------
+    dict
+        Pair name -> ``{"friction": [coefficient, ...], "source": "contact law" | "stock material"}``.
+    """
+    from pavedem.yade_scripts.runtime.jobs.four_point_bending import DEFAULTS
+
+    material = {**DEFAULTS["material"], **(params.get("material") or {})}
+    stock = math.tan(math.radians(min(material["friction_deg"], material["roller_friction_deg"])))
+    laws = (params.get("contacts") or {}).get("pairs") or {}
+    out = {}
+    for pair in _ROLLER_PAIRS:
+        models = laws.get(pair)
+        if models:
+            out[pair] = {"friction": [float(m["model"].get("friction", 0.0)) for m in models], "source": "contact law"}
+        else:
+            out[pair] = {"friction": [stock], "source": "stock material"}
+    return out
+
+
+def beam_modulus_pa(load_n, deflection_m, width_m: float, height_m: float, support_span_m: float,
+                    loading_span_m: float) -> float:
+    """Effective Young's modulus of a beam in four-point bending from load and mid-span deflection (Pa).
+
+    Total load P in two points at distance a = (L - l) / 2 from the supports (support
+    span L, loading span l), simply supported elastic beam (Timoshenko & Gere, *Mechanics
+    of Materials*, two symmetric point loads)::
+
+        delta_mid = P a (3 L^2 - 4 a^2) / (48 E I),   I = b h^3 / 12
+
+    so ``E = (P / delta) a (3 L^2 - 4 a^2) / (48 I)`` with P / delta the least-squares slope
+    of load against deflection through the origin over the load stages. Shear deflection is
+    neglected (span / depth = 3 in the study), so this is the apparent modulus, a lower
+    bound of the flexural one.
+
+    Parameters
+    ----------
+    load_n, deflection_m : array_like
+        Total roller load (N) and mid-span deflection (m) per load stage.
+    width_m, height_m : float
+        Beam section b and h (m).
+    support_span_m, loading_span_m : float
+        L and l (m).
+    """
+    p = np.asarray(load_n, float)
+    d = np.asarray(deflection_m, float)
+    a = (support_span_m - loading_span_m) / 2
+    inertia = width_m * height_m**3 / 12
+    stiffness = float(np.dot(p, d) / np.dot(d, d))
+    return stiffness * a * (3 * support_span_m**2 - 4 * a**2) / (48 * inertia)
+
+
+def step_beam_modulus_pa(result: dict) -> float:
+    """:func:`beam_modulus_pa` of one bending step (:func:`read_bending`), from its stages and recorded job."""
+    beam, rollers = result["params"]["beam"], result["params"]["rollers"]
+    return beam_modulus_pa(result["stages"]["load_n"], result["stages"]["midspan_deflection_m"], beam["width_m"],
+                           beam["height_m"], rollers["support_span_m"], rollers["loading_span_m"])

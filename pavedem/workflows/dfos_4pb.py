@@ -10,7 +10,7 @@ import numpy as np
 
 from pavedem.analysis.correction import combine_seeds, correction_coefficient
 from pavedem.errors import InputError
-from pavedem.workflows.bending import bending_params, bending_step, bending_test
+from pavedem.workflows.bending import bending_params, bending_step, bending_test, roller_friction, step_beam_modulus_pa
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
 from pavedem.workflows.steps import STEP_TIME_LIMIT_S, execution_option
 
@@ -57,15 +57,25 @@ def reference_params(case, test, specimen_npz) -> dict:
 
 
 def pair_result(seed, span, cond_i, cond_ii) -> dict:
-    """Coefficient of one seed and span from the two conditions' stage tables, with their checks."""
+    """Coefficient of one seed and span from the two conditions' stage tables, with their checks.
+
+    Also the pure-bending zone both jobs used and each beam's effective modulus
+    (:func:`~pavedem.workflows.bending.beam_modulus_pa`), read from the recorded jobs.
+    """
     ref = np.asarray(cond_i["stages"]["zone_strain_reference"], float)
     dfos = np.asarray(cond_ii["stages"]["zone_strain_dfos"], float)
     n = min(len(ref), len(dfos))
     qs_i = bool(np.all(cond_i["stages"]["quasi_static"][:n]))
     qs_ii = bool(np.all(cond_ii["stages"]["quasi_static"][:n]))
     coeff = correction_coefficient(ref[:n], dfos[:n])
+    zones = {cond_i["params"]["zone_half_length_m"], cond_ii["params"]["zone_half_length_m"]}
+    if len(zones) != 1:
+        raise InputError("test.zone_half_length_m", sorted(zones), "the same pure bending zone in both conditions")
     return {"seed": seed, "loading_span_m": span, "coefficient": coeff, "quasi_static_I": qs_i,
-            "quasi_static_II": qs_ii, "condition_I": cond_i, "condition_II": cond_ii}
+            "quasi_static_II": qs_ii, "zone_half_length_m": zones.pop(),
+            "beam_modulus_pa_condition_I": step_beam_modulus_pa(cond_i),
+            "beam_modulus_pa_condition_II": step_beam_modulus_pa(cond_ii),
+            "condition_I": cond_i, "condition_II": cond_ii}
 
 
 @dataclass
@@ -142,8 +152,11 @@ class DfosFourPointBending:
             usable = [r["coefficient"] for r in rows if r["quasi_static_I"] and r["quasi_static_II"]]
             by_span[f"{round(span * 1000)}mm"] = {
                 "loading_span_m": span,
+                "zone_half_length_m": rows[0]["zone_half_length_m"],
                 "per_seed": [{"seed": r["seed"], **r["coefficient"], "quasi_static": r["quasi_static_I"]
-                              and r["quasi_static_II"]} for r in rows],
+                              and r["quasi_static_II"],
+                              "beam_modulus_pa_condition_I": r["beam_modulus_pa_condition_I"],
+                              "beam_modulus_pa_condition_II": r["beam_modulus_pa_condition_II"]} for r in rows],
                 "combined": combine_seeds(usable) if usable else None,
                 "n_rejected_quasi_static": len(rows) - len(usable),
             }
@@ -158,6 +171,9 @@ class DfosFourPointBending:
                 "per_seed": main["per_seed"],
             },
             "by_loading_span": by_span,
+            "beam_modulus_pa_condition_I": float(np.mean([r["beam_modulus_pa_condition_I"] for r in main["per_seed"]])),
+            "sensor_modulus_pa": self.case.sensor.modulus_pa,
+            "roller_friction": roller_friction(first["condition_I"]["params"]),
             "particles_condition_I": first["condition_I"]["summary"]["n_spheres"],
             "particles_condition_II": first["condition_II"]["summary"]["n_spheres"],
             "steps_condition_I": int(first["condition_I"]["stages"]["iter"][-1]),

@@ -12,7 +12,8 @@ import pandas as pd
 
 from pavedem.analysis.designs import builtin_design
 from pavedem.errors import InputError
-from pavedem.workflows.bending import bending_params, bending_step, bending_test, read_bending
+from pavedem.workflows.bending import (bending_params, bending_step, bending_test, read_bending, roller_friction,
+                                       step_beam_modulus_pa)
 from pavedem.workflows.dfos_4pb import condition_cases, pair_result, reference_params, sensor_job_params
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
 from pavedem.workflows.steps import STEP_TIME_LIMIT_S, execution_option
@@ -76,24 +77,6 @@ def run_sensor_variant(doc: dict, run_dir) -> dict:
         "n_spheres": int(cond_ii["summary"]["n_spheres"]), "steps": int(st["iter"][-1]),
         "engine_wall_s": round(float(cond_ii["wall_s"]), 1),
     }
-
-
-def beam_modulus_pa(stages, beam: dict, test) -> float:
-    """Effective Young's modulus of the beam from Condition I's load and mid-span deflection.
-
-    Four-point bending, total load P in two points at distance a = (L - l) / 2 from the
-    supports (span L, loading span l); elastic beam theory (Timoshenko & Gere, *Mechanics
-    of Materials*, deflection of a simply supported beam under two symmetric loads):
-    ``delta_mid = P a (3 L^2 - 4 a^2) / (48 E I)`` with ``I = b h^3 / 12``. The slope
-    P / delta over the load stages (least squares through the origin) gives E (Pa).
-    Shear deflection is neglected (span / height = 3 here), so this is a lower bound.
-    """
-    p = np.asarray(stages["load_n"], float)
-    d = np.asarray(stages["midspan_deflection_m"], float)
-    span, a = test.support_span_m, (test.support_span_m - test.loading_span_m) / 2
-    inertia = beam["width_m"] * beam["height_m"] ** 3 / 12
-    stiffness = float(np.dot(p, d) / np.dot(d, d))
-    return stiffness * a * (3 * span**2 - 4 * a**2) / (48 * inertia)
 
 
 @dataclass
@@ -190,8 +173,9 @@ class DfosOrthogonal:
                 "design": design.name, "runs": len(design.runs), "batch_runs": len(runs),
                 "finished": report.count("finished") + report.count("skipped"), "failed": len(report.failed),
                 "failures": [{"run": r["name"], "error": r["error"], "log_tail": r["log_tail"]} for r in report.failed],
-                "beam_modulus_pa_condition_I": {str(s): beam_modulus_pa(r["stages"], self.case.specimen.mould.model_dump(), test)
-                                                for s, r in references.items()},
+                "beam_modulus_pa_condition_I": {str(s): step_beam_modulus_pa(r) for s, r in references.items()},
+                "zone_half_length_m": test.zone_half_m,
+                "roller_friction": roller_friction(next(iter(references.values()))["params"]),
                 "reference_wall_s": round(t_ref, 1), "batch_wall_s": report.wall_s,
                 "workers": None if (self.scheduler or self.local_cluster) else self.workers,
                 "scheduler": self.scheduler or (f"LocalCluster({self.local_cluster})" if self.local_cluster else None),

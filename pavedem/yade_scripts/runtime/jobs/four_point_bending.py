@@ -14,7 +14,7 @@ from pavedem.yade_scripts.runtime.scene import bonded_engines, end_bonding
 from pavedem.yade_scripts.runtime.strain import strain_profile, zone_mean_strain
 from pavedem.yade_scripts.runtime.timestep import contact_timestep_s
 
-__all__ = ["run", "DEFAULTS"]
+__all__ = ["run", "DEFAULTS", "zone_half_length_m"]
 
 DEFAULTS = {
     "specimen_file": None,           # NPZ with pos_m (N,3), radius_m (N,), phase (N,) [, aggregate_id]
@@ -35,7 +35,7 @@ DEFAULTS = {
     "gravity": True,
     "settle_max_steps": 4000,
     "core": {"z_m": 0.02, "radius_m": 0.006},
-    "zone_half_length_m": 0.05,
+    "zone_half_length_m": None,      # pure bending zone mid-span +- this; None: half the loading span
     "profile_window_m": 0.03,
     "profile_points": 81,
 }
@@ -216,7 +216,7 @@ def _record(ctx, p, k, loading_ids, support_ids, work_j):
     core = p["core"]
     near = _core_layer(pos0, b["mean_radius_m"], core)
     mid = p["beam"]["length_m"] / 2
-    h = p["zone_half_length_m"]
+    h = zone_half_length_m(p)
     eps_zone = zone_mean_strain(pos0[near, 0], ux[near], mid - h, mid + h)
     centres = np.linspace(0.0, p["beam"]["length_m"], p["profile_points"])
     profile = strain_profile(pos0[near, 0], ux[near], centres, p["profile_window_m"])
@@ -224,7 +224,8 @@ def _record(ctx, p, k, loading_ids, support_ids, work_j):
     mid_defl = _midspan_deflection(pos0, pos, p)
     row = {"stage": k, "roller_travel_m": travel, "load_n": load, "support_reaction_n": reaction,
            "midspan_deflection_m": mid_defl, "zone_strain_reference": eps_zone, "n_core_particles": len(near),
-           "iter": int(O.iter), "time_s": float(O.time), **qs}
+           "iter": int(O.iter), "time_s": float(O.time),
+           "roller_friction_mean": _roller_contacts(b)["friction_mean"], **qs}
     sensor = state.registered().get("sensor")
     if sensor is not None:
         x_s, eps_s = sensor.core_strain()
@@ -236,6 +237,23 @@ def _record(ctx, p, k, loading_ids, support_ids, work_j):
     ctx.store.setdefault("stages", []).append(row)
     ctx.store.setdefault("profiles", []).append(profile.tolist())
     ctx.store["profile_x_m"] = (centres - mid).tolist()
+
+
+def zone_half_length_m(p) -> float:
+    """Half length of the pure bending zone (m): the job's value, else half the loading span."""
+    h = p["zone_half_length_m"]
+    return p["rollers"]["loading_span_m"] / 2 if h is None else float(h)
+
+
+def _roller_contacts(b) -> dict:
+    """Friction coefficients of the real ball-roller contacts now, as YADE holds them (what actually acts)."""
+    from yade import O
+
+    mu = [float(i.phys.tangensOfFrictionAngle)
+          for ids in b["support_ids"] + b["loading_ids"] for j in ids
+          for i in O.bodies[j].intrs() if i.isReal]
+    return {"n_contacts": len(mu), "friction_min": min(mu) if mu else None, "friction_max": max(mu) if mu else None,
+            "friction_mean": sum(mu) / len(mu) if mu else float("nan")}
 
 
 def _core_layer(pos0, mean_radius_m, core):
@@ -302,6 +320,8 @@ def _report(ctx, p):
                                     "n_bonds": b["n_bonds"], "dt_s": b["dt_s"],
                                     "mean_bond_kn_n_m": b["mean_bond_kn_n_m"],
                                     "mean_bond_kr_n_m": b["mean_bond_kr_n_m"],
+                                    "zone_half_length_m": zone_half_length_m(p),
+                                    "roller_contacts": _roller_contacts(b),
                                     "stages": stages, "all_quasi_static": all(s["quasi_static"] for s in stages)})
 
 
