@@ -189,3 +189,27 @@ def test_a_job_script_slurm_refuses_stops_the_batch_before_it_waits(slurm, tmp_p
     assert main(["batch", str(plan), "--cluster", "slurm", "--cluster-opt", "queue=no-such-partition"]) == 3
     assert "sbatch --test-only" in capsys.readouterr().err
     assert not list((tmp_path / "out").glob("r1"))
+
+
+def test_jobs_that_die_before_their_worker_connects_stop_the_batch(slurm, tmp_path, capsys):
+    # a worker Python missing on the compute node: each job fails at once and dask-jobqueue would
+    # keep waiting for its worker forever; the batch stops with the job's own error text
+    plan = tmp_path / "plan.toml"
+    plan.write_text(
+        f'[batch]\nname = "p"\nrun_one = "{DEMO}"\nout_dir = "out"\n[base]\na = 1.0\nb = 1.0\n'
+        '[design]\nkind = "list"\n[[design.runs]]\nname = "r1"\na = 2.0\n[[design.runs]]\nname = "r2"\na = 3.0\n'
+    )
+    args = ["batch", str(plan), "--cluster", "slurm", "--cluster-opt", "jobs=2", "--no-progress"]
+    import_jobqueue()  # in the main thread, so that the batch may run in a thread
+    result = {}
+    batch = threading.Thread(
+        daemon=True, target=lambda: result.update(code=main([*args, "--cluster-opt", "python=/no/such/python"]))
+    )
+    batch.start()
+    batch.join(timeout=120)
+    assert not batch.is_alive(), "the batch kept waiting for workers of dead jobs"
+    err = capsys.readouterr().err
+    assert result["code"] == 3
+    assert "ended before its Dask worker connected" in err and "/no/such/python" in err
+    assert all(state not in ("RUNNING", "PENDING") for _, state in slurm.jobs())
+    assert not (tmp_path / "out" / "r1").exists()

@@ -21,6 +21,7 @@ __all__ = [
     "import_jobqueue",
     "make_job_cluster",
     "job_queue_client",
+    "JobWatch",
 ]
 
 KINDS = ("slurm", "pbs")
@@ -219,7 +220,75 @@ def check_submission(cluster, kind: str) -> None:
         raise SetupError(f"SLURM refuses the batch's job script (sbatch --test-only): {proc.stderr.strip()[-800:]}")
 
 
-def _keep_jobs(cluster, jobs: int, stop: threading.Event) -> None:
+# SLURM job states in which a job may still start its worker (squeue %T)
+_SLURM_ACTIVE = {"PENDING", "CONFIGURING", "RUNNING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING", "SIGNALING"}
+
+
+class JobWatch:
+    """Stops a job-queue batch that cannot go on: every job ended before its worker connected.
+
+    Such a job (a worker Python missing on the compute node, a prologue that fails) stays in
+    dask-jobqueue's list of workers as if it were still starting, and the batch would wait for
+    it forever. Jobs still queued are not a failure (a queue may take hours), nor is a job lost
+    after its worker connected (its runs are resubmitted). SLURM only: PBS jobs are not watched.
+    """
+
+    def __init__(self, cluster, kind: str, log_dir):
+        self.cluster, self.kind, self.log_dir = cluster, kind, Path(log_dir)
+        self.connected: set = set()  # worker names seen on the scheduler
+        self.error: str | None = None
+        self._dead_polls = 0
+
+    def _states(self, job_ids) -> dict | None:
+        """SLURM state per job id (a job squeue has forgotten is absent); None when squeue cannot answer."""
+        import subprocess
+
+        try:
+            proc = subprocess.run(
+                ["squeue", "-h", "-t", "all", "-j", ",".join(job_ids), "-o", "%i %T"],
+                capture_output=True,
+                text=True,
+                timeout=30,
+            )
+        except (OSError, subprocess.TimeoutExpired):
+            return None
+        if proc.returncode != 0 and "Invalid job id" not in proc.stderr:
+            return None  # slurmctld busy or away: decide nothing this time
+        return dict(line.split()[:2] for line in proc.stdout.splitlines() if len(line.split()) >= 2)
+
+    def poll(self) -> None:
+        """One look at the jobs (from the keeper thread); sets :attr:`error` on the second dead look."""
+        if self.kind != "slurm" or self.error:
+            return
+        workers = (self.cluster.scheduler_info or {}).get("workers", {})
+        self.connected |= {str(w.get("name")) for w in workers.values()}
+        jobs = {str(name): getattr(job, "job_id", None) for name, job in list(self.cluster.workers.items())}
+        if workers or not jobs or None in jobs.values():
+            self._dead_polls = 0
+            return
+        dead = {name: jid for name, jid in jobs.items() if name not in self.connected}
+        states = self._states(list(jobs.values())) if len(dead) == len(jobs) else None
+        if states is None or any(states.get(jid) in _SLURM_ACTIVE for jid in dead.values()):
+            self._dead_polls = 0
+            return
+        self._dead_polls += 1
+        if self._dead_polls < 2:  # the same answer twice, _KEEP_JOBS_S apart
+            return
+        ids = sorted(dead.values(), key=lambda j: int(j) if j.isdigit() else 0)
+        told = ", ".join(f"{j} {states.get(j, 'gone from squeue')}" for j in ids)
+        self.error = f"every SLURM job of the batch ended before its Dask worker connected (jobs {told})"
+        logs = sorted(self.log_dir.glob(f"*-{ids[-1]}.err"))
+        if logs:
+            tail = logs[-1].read_text(errors="replace").strip().splitlines()[-12:]
+            self.error += f"; the job's error log {logs[-1]}:\n" + "\n".join(tail)
+
+    def check(self) -> None:
+        """Raise SetupError (exit 3) in the batch's thread once the watch found the batch stuck."""
+        if self.error:
+            raise SetupError(self.error)
+
+
+def _keep_jobs(cluster, jobs: int, stop: threading.Event, watch: JobWatch | None = None) -> None:
     """Start a new job for each one lost (scancel, node failure, walltime) while the batch runs.
 
     dask's SpecCluster forgets a lost worker's job after ``lost-worker-timeout`` but only starts
@@ -228,6 +297,9 @@ def _keep_jobs(cluster, jobs: int, stop: threading.Event) -> None:
     while not stop.wait(_KEEP_JOBS_S):
         with contextlib.suppress(RuntimeError):  # the loop is closing
             cluster.loop.add_callback(cluster.scale, None, jobs)
+        if watch is not None:
+            with contextlib.suppress(Exception):  # a watch that cannot look decides nothing
+                watch.poll()
 
 
 @contextlib.contextmanager
@@ -245,11 +317,15 @@ def job_queue_client(spec: ClusterSpec, threads: int, log_dir, n_runs: int):
             cluster.close()
             raise
         stop = threading.Event()
-        keeper = threading.Thread(target=_keep_jobs, args=(cluster, jobs, stop), daemon=True, name="pavedem-jobs")
+        watch = JobWatch(cluster, spec.kind, log_dir)
+        keeper = threading.Thread(
+            target=_keep_jobs, args=(cluster, jobs, stop, watch), daemon=True, name="pavedem-jobs"
+        )
         try:
             cluster.scale(jobs=jobs)
             keeper.start()
             with Client(cluster) as client:
+                client.pavedem_watch = watch  # polled by the batch loop (execute._run_dask)
                 yield client
         finally:
             stop.set()

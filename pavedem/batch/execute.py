@@ -309,7 +309,13 @@ def _run_dask(
             return fut
 
         pending = as_completed([submit(spec, 1) for spec in todo])
-        for fut in pending:
+        watch = getattr(client, "pavedem_watch", None)
+        while not pending.is_empty():
+            if watch is not None and not pending.has_ready():
+                watch.check()  # job-queue batches: stop when every job died before its worker came up
+                time.sleep(0.5)
+                continue
+            fut = next(pending)
             spec, attempt = meta.pop(fut.key)
             try:
                 on_record(fut.result())

@@ -1,0 +1,215 @@
+"""The dfos-4pb arrangement and resolution study (issue 13, finding 5): runs and report.
+
+Each configuration is the built-in quick case (aggregates >= 9.5 mm) with the mortar lattice and
+ball radius changed, so that only the discretisation moves; several seeds each. Runs go through
+``pavedem.api.reproduce`` into ``ROOT/dfos-4pb/lattice-LABEL`` and are resumable (a rerun of
+the same command continues; a run cut off mid-way also continues with ``pavedem resume``).
+
+    python scripts/dfos_lattice_study.py run cubic-4mm fcc-4mm --seeds 3
+    python scripts/dfos_lattice_study.py report --out docs/results/dfos-4pb-lattice
+
+The report collects the finished runs: per seed the coefficient, the beams' effective moduli and
+loads at the last stage; per configuration mean and spread; a figure of both against ball size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+CONFIGS = {
+    "cubic-4mm": ("cubic", 0.004),
+    "fcc-4mm": ("fcc", 0.004),
+    "cubic-2.5mm": ("cubic", 0.0025),
+    "fcc-2.5mm": ("fcc", 0.0025),
+    "cubic-1.5mm": ("cubic", 0.0015),
+    "fcc-1.5mm": ("fcc", 0.0015),
+}
+QUICK = ("cubic", 0.004)  # the quick preset's own lattice and radius: no --set for them
+SPAN = "100mm"
+
+
+def overrides(label: str) -> list[str]:
+    """The case changes of one configuration against the quick preset."""
+    lattice, radius_m = CONFIGS[label]
+    out = []
+    if lattice != QUICK[0]:
+        out.append(f"specimen.matrix.lattice={lattice}")
+    if radius_m != QUICK[1]:
+        out.append(f"specimen.matrix.ball_radius_m={radius_m}")
+    return out
+
+
+def run(labels, seeds: int, root: Path, threads: int) -> None:
+    import pavedem
+
+    for label in labels:
+        summary = pavedem.reproduce(
+            "dfos-4pb",
+            preset="quick",
+            overrides=overrides(label),
+            seeds=seeds,
+            root=str(root),
+            out_id=f"lattice-{label}",
+            resume_ok=True,
+            progress=False,
+            threads=threads,
+        )
+        print(label, summary["run_dir"], summary["correction_coefficient"]["through_origin"], flush=True)
+
+
+def _last_load_n(run_dir: Path, seed: int, condition: str) -> tuple[float, float]:
+    """(roller travel, load) at the last stage of one condition, from the run's stage table."""
+    with open(run_dir / f"stages_seed-{seed}_span-{SPAN}_condition_{condition}.csv") as f:
+        last = list(csv.DictReader(f))[-1]
+    return float(last["roller_travel_m"]), float(last["load_n"])
+
+
+def collect(root: Path) -> list[dict]:
+    """One row per seed of every finished configuration run under ``root``."""
+    rows = []
+    for label, (lattice, radius_m) in CONFIGS.items():
+        run_dir = root / "dfos-4pb" / f"lattice-{label}"
+        if not (run_dir / "summary.json").is_file():
+            continue
+        s = json.loads((run_dir / "summary.json").read_text())
+        for seed_row in s["by_loading_span"][SPAN]["per_seed"]:
+            seed = seed_row["seed"]
+            travel_m, load_i = _last_load_n(run_dir, seed, "I")
+            _, load_ii = _last_load_n(run_dir, seed, "II")
+            rows.append(
+                {
+                    "config": label,
+                    "lattice": lattice,
+                    "ball_radius_mm": radius_m * 1e3,
+                    "seed": seed,
+                    "particles_condition_I": s["particles_condition_I"] if seed == 1 else None,
+                    "coefficient": seed_row["through_origin"],
+                    "coefficient_ci_low": seed_row["through_origin_ci"][0],
+                    "coefficient_ci_high": seed_row["through_origin_ci"][1],
+                    "beam_modulus_mpa_condition_I": seed_row["beam_modulus_pa_condition_I"] / 1e6,
+                    "beam_modulus_mpa_condition_II": seed_row["beam_modulus_pa_condition_II"] / 1e6,
+                    "roller_travel_mm": travel_m * 1e3,
+                    "load_n_condition_I": load_i,
+                    "load_n_condition_II": load_ii,
+                    "load_ratio_II_over_I": load_ii / load_i,
+                    "quasi_static": seed_row["quasi_static"],
+                    "ms_per_step_condition_I": s["ms_per_step_condition_I"] if seed == 1 else None,
+                    "sensor_modulus_mpa": s["sensor_modulus_pa"] / 1e6,
+                }
+            )
+    return rows
+
+
+def per_config(rows: list[dict]) -> list[dict]:
+    """Mean, standard deviation (ddof 1), min and max over seeds per configuration."""
+    out = []
+    for label in CONFIGS:
+        sel = [r for r in rows if r["config"] == label]
+        if not sel:
+            continue
+        entry = {"config": label, "lattice": sel[0]["lattice"], "ball_radius_mm": sel[0]["ball_radius_mm"]}
+        entry["n_seeds"] = len(sel)
+        for key in ("coefficient", "beam_modulus_mpa_condition_I", "load_ratio_II_over_I"):
+            v = np.array([r[key] for r in sel], float)
+            entry[f"{key}_mean"] = float(v.mean())
+            entry[f"{key}_sd"] = float(v.std(ddof=1)) if len(v) > 1 else 0.0
+            entry[f"{key}_min"] = float(v.min())
+            entry[f"{key}_max"] = float(v.max())
+        entry["particles_condition_I"] = next(r["particles_condition_I"] for r in sel if r["particles_condition_I"])
+        entry["sensor_over_beam_modulus"] = sel[0]["sensor_modulus_mpa"] / entry["beam_modulus_mpa_condition_I_mean"]
+        out.append(entry)
+    return out
+
+
+def figure(rows: list[dict], path: Path) -> None:
+    """Beam modulus, coefficient and Condition II / I load against ball radius, bands over seeds."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = (
+        ("beam_modulus_mpa_condition_I", "effective beam modulus, Condition I (MPa)"),
+        ("coefficient", "correction coefficient k (through origin)"),
+        ("load_ratio_II_over_I", "load at 1.5 mm, Condition II / I"),
+    )
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
+    for ax, (key, label) in zip(axes, panels):
+        for lattice, colour in (("cubic", "tab:blue"), ("fcc", "tab:orange")):
+            sel = [r for r in rows if r["lattice"] == lattice]
+            if not sel:
+                continue
+            radii = sorted({r["ball_radius_mm"] for r in sel})
+            vals = [np.array([r[key] for r in sel if r["ball_radius_mm"] == rad]) for rad in radii]
+            ax.scatter([r["ball_radius_mm"] for r in sel], [r[key] for r in sel], color=colour, s=14, alpha=0.6)
+            mean = np.array([v.mean() for v in vals])
+            ax.plot(radii, mean, "o-", color=colour, label=f"{lattice} (mean over seeds)")
+            if len(radii) > 1:
+                ax.fill_between(radii, [v.min() for v in vals], [v.max() for v in vals], color=colour, alpha=0.15)
+        if key == "coefficient":
+            ax.axhline(1.7699, color="k", ls="--", lw=1, label="paper, Table 9 mean at 3000 MPa")
+        if key == "load_ratio_II_over_I":
+            ax.axhline(1.0, color="grey", lw=0.8)
+        ax.set_xlabel("mortar ball radius (mm)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("dfos-4pb quick mixture (aggregates >= 9.5 mm), 100 mm loading span: lattice and ball size")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def report(root: Path, out: Path) -> int:
+    rows = collect(root)
+    if not rows:
+        print(f"no finished lattice runs under {root / 'dfos-4pb'}", file=sys.stderr)
+        return 1
+    out.mkdir(parents=True, exist_ok=True)
+    _write_csv(out / "seeds.csv", rows)
+    configs = per_config(rows)
+    _write_csv(out / "configs.csv", configs)
+    figure(rows, out / "lattice_resolution.png")
+    for c in configs:
+        print(
+            f"{c['config']:>12}: {c['n_seeds']} seeds, {c['particles_condition_I']} balls, "
+            f"E_beam {c['beam_modulus_mpa_condition_I_mean']:.1f} +- {c['beam_modulus_mpa_condition_I_sd']:.1f} MPa, "
+            f"k {c['coefficient_mean']:.3f} +- {c['coefficient_sd']:.3f}, "
+            f"II/I load {c['load_ratio_II_over_I_mean']:.3f}"
+        )
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run (or continue) configurations")
+    r.add_argument("labels", nargs="+", choices=sorted(CONFIGS))
+    r.add_argument("--seeds", type=int, default=3)
+    r.add_argument("--root", type=Path, default=Path("runs"))
+    r.add_argument("--threads", type=int, default=1)
+    q = sub.add_parser("report", help="collect the finished configurations")
+    q.add_argument("--root", type=Path, default=Path("runs"))
+    q.add_argument("--out", type=Path, default=Path("docs/results/dfos-4pb-lattice"))
+    args = p.parse_args(argv)
+    if args.command == "run":
+        run(args.labels, args.seeds, args.root, args.threads)
+        return 0
+    return report(args.root, args.out)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
