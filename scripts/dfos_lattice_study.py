@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import sys
 from pathlib import Path
 
@@ -32,6 +31,7 @@ CONFIGS = {
 }
 QUICK = ("cubic", 0.004)  # the quick preset's own lattice and radius: no --set for them
 SPAN = "100mm"
+SENSOR_MODULUS_MPA = 3000.0  # the built-in case's sensor (pavedem/config/cases/dfos-4pb/sensor.toml)
 
 
 def overrides(label: str) -> list[str]:
@@ -63,44 +63,51 @@ def run(labels, seeds: int, root: Path, threads: int) -> None:
         print(label, summary["run_dir"], summary["correction_coefficient"]["through_origin"], flush=True)
 
 
-def _last_load_n(run_dir: Path, seed: int, condition: str) -> tuple[float, float]:
-    """(roller travel, load) at the last stage of one condition, from the run's stage table."""
-    with open(run_dir / f"stages_seed-{seed}_span-{SPAN}_condition_{condition}.csv") as f:
-        last = list(csv.DictReader(f))[-1]
-    return float(last["roller_travel_m"]), float(last["load_n"])
+def _finished_seeds(run_dir: Path):
+    """(seed, Condition I, Condition II) of every seed whose two bending steps finished.
+
+    Read from the step directories, so that a run cut off after some seeds (to be continued
+    with ``pavedem resume``) is reported for the seeds it has.
+    """
+    from pavedem.workflows.bending import read_bending
+
+    for seed_dir in sorted(run_dir.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):
+        steps = [seed_dir / f"span-{SPAN}" / f"condition-{c}" for c in ("I", "II")]
+        if all((d / "summary.json").is_file() and (d / "stages.csv").is_file() for d in steps):
+            yield int(seed_dir.name.split("-")[1]), read_bending(steps[0]), read_bending(steps[1])
 
 
 def collect(root: Path) -> list[dict]:
-    """One row per seed of every finished configuration run under ``root``."""
+    """One row per finished seed of every configuration run under ``root``."""
+    from pavedem.workflows.dfos_4pb import pair_result
+
     rows = []
     for label, (lattice, radius_m) in CONFIGS.items():
         run_dir = root / "dfos-4pb" / f"lattice-{label}"
-        if not (run_dir / "summary.json").is_file():
-            continue
-        s = json.loads((run_dir / "summary.json").read_text())
-        for seed_row in s["by_loading_span"][SPAN]["per_seed"]:
-            seed = seed_row["seed"]
-            travel_m, load_i = _last_load_n(run_dir, seed, "I")
-            _, load_ii = _last_load_n(run_dir, seed, "II")
+        for seed, cond_i, cond_ii in _finished_seeds(run_dir):
+            r = pair_result(seed, 0.1, cond_i, cond_ii)
+            c = r["coefficient"]
+            load_i, load_ii = (float(cond["stages"]["load_n"][-1]) for cond in (cond_i, cond_ii))
             rows.append(
                 {
                     "config": label,
                     "lattice": lattice,
                     "ball_radius_mm": radius_m * 1e3,
                     "seed": seed,
-                    "particles_condition_I": s["particles_condition_I"] if seed == 1 else None,
-                    "coefficient": seed_row["through_origin"],
-                    "coefficient_ci_low": seed_row["through_origin_ci"][0],
-                    "coefficient_ci_high": seed_row["through_origin_ci"][1],
-                    "beam_modulus_mpa_condition_I": seed_row["beam_modulus_pa_condition_I"] / 1e6,
-                    "beam_modulus_mpa_condition_II": seed_row["beam_modulus_pa_condition_II"] / 1e6,
-                    "roller_travel_mm": travel_m * 1e3,
+                    "particles_condition_I": int(cond_i["summary"]["n_spheres"]),
+                    "particles_condition_II": int(cond_ii["summary"]["n_spheres"]),
+                    "coefficient": c["through_origin"],
+                    "coefficient_ci_low": c["through_origin_ci"][0],
+                    "coefficient_ci_high": c["through_origin_ci"][1],
+                    "beam_modulus_mpa_condition_I": r["beam_modulus_pa_condition_I"] / 1e6,
+                    "beam_modulus_mpa_condition_II": r["beam_modulus_pa_condition_II"] / 1e6,
+                    "roller_travel_mm": float(cond_i["stages"]["roller_travel_m"][-1]) * 1e3,
                     "load_n_condition_I": load_i,
                     "load_n_condition_II": load_ii,
                     "load_ratio_II_over_I": load_ii / load_i,
-                    "quasi_static": seed_row["quasi_static"],
-                    "ms_per_step_condition_I": s["ms_per_step_condition_I"] if seed == 1 else None,
-                    "sensor_modulus_mpa": s["sensor_modulus_pa"] / 1e6,
+                    "quasi_static": r["quasi_static_I"] and r["quasi_static_II"],
+                    "steps_condition_I": int(cond_i["stages"]["iter"][-1]),
+                    "engine_wall_s_condition_I": round(cond_i["wall_s"], 1),
                 }
             )
     return rows
@@ -121,8 +128,11 @@ def per_config(rows: list[dict]) -> list[dict]:
             entry[f"{key}_sd"] = float(v.std(ddof=1)) if len(v) > 1 else 0.0
             entry[f"{key}_min"] = float(v.min())
             entry[f"{key}_max"] = float(v.max())
-        entry["particles_condition_I"] = next(r["particles_condition_I"] for r in sel if r["particles_condition_I"])
-        entry["sensor_over_beam_modulus"] = sel[0]["sensor_modulus_mpa"] / entry["beam_modulus_mpa_condition_I_mean"]
+        entry["particles_condition_I"] = int(np.mean([r["particles_condition_I"] for r in sel]))
+        entry["ms_per_step_condition_I"] = float(
+            np.mean([1e3 * r["engine_wall_s_condition_I"] / r["steps_condition_I"] for r in sel])
+        )
+        entry["sensor_over_beam_modulus"] = SENSOR_MODULUS_MPA / entry["beam_modulus_mpa_condition_I_mean"]
         out.append(entry)
     return out
 

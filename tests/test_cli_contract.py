@@ -166,6 +166,8 @@ BAD_INPUT = [
     (["reproduce", "dfos-4pb", "--timeout-h", "-1"], "--timeout-h"),
     (["reproduce", "dfos-4pb", "--burgers", "x.csv"], "--burgers"),
     (["reproduce", "yi2021-dynmod", "--frequencies", "fast"], "--frequencies"),
+    (["reproduce", "yi2021-dynmod", "--frequencies", "0"], "--frequencies = [0.0]"),
+    (["reproduce", "yi2021-dynmod", "--frequencies", "5,5"], "--frequencies = [5.0, 5.0]"),
     (["resume", "no/such/run"], "RUN_DIR"),
     (["analyze", "orthogonal", "missing.csv", "--response", "k"], "missing.csv"),
     (["dfos", "calibrate", "missing.csv"], "missing.csv"),

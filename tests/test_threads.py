@@ -99,3 +99,13 @@ def test_bench_window_times_the_same_steps_after_warm_up():
     first, last = _window([{"kind": "stage"}] + recs, 400)
     assert (first["step"], last["step"]) == (200, 600)
     assert _window(recs[:2], 400) is None
+
+
+@pytest.mark.engine
+def test_calibrate_pb_on_a_case_specimen_takes_its_run_threads(tmp_path, tiny_beam_overrides, yade_available):
+    path = _case_file(tmp_path, tiny_beam_overrides, "\n[run]\nthreads = 2\n")
+    out = tmp_path / "pb"
+    args = ["calibrate", "pb", "--specimen", str(path), "--steps", "200", "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    assert json.loads((out / "manifest.json").read_text())["yade_threads"] == 2
+    assert {_done(d)["threads"] for d in out.iterdir() if (d / "progress.jsonl").is_file()} == {2}

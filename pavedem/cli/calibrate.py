@@ -74,6 +74,10 @@ def _pb(args) -> int:
     from pavedem.runs import new_run
 
     maker = _maker(args).validate()  # exit 2 before anything is written
+    if maker.case is not None:  # --specimen CASE: its [run] threads unless --threads was given
+        from pavedem.cli.options import apply_case_threads
+
+        apply_case_threads(args, maker.case)
     require_yade()  # exit 3 (missing or too old) before anything is written
     if args.out:
         out = Path(args.out)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -416,7 +417,12 @@ class Yi2021DynamicModulus:
         if self.ageing is not None:
             over["ageing"] = list(self.ageing)
         if self.frequencies_hz is not None:
-            over["frequencies_hz"] = [float(f) for f in self.frequencies_hz]
+            freqs = [float(f) for f in self.frequencies_hz]
+            if not freqs or any(not (f > 0 and math.isfinite(f)) for f in freqs):
+                raise InputError("--frequencies", freqs, "positive loading frequencies in Hz, e.g. 25,10,5,1")
+            if repeated_tags(freqs, lambda f: f"{f:g}"):
+                raise InputError("--frequencies", freqs, "distinct frequencies to 6 digits (each given once)")
+            over["frequencies_hz"] = freqs
         test = dynmod_test(self.case, over)
         self.burgers_sets(test)  # a bad Burgers set stops here
         return test
