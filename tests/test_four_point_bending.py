@@ -18,32 +18,44 @@ SUPPORT_SPAN, LOADING_SPAN = 0.69, 0.29
 Z_CORE = 0.015
 
 
-def _cubic_beam(path, r=R):
-    n = (round(L / (2 * r)), round(W / (2 * r)), round(H / (2 * r)))
+def bent_lattice_beam(tmp, r, beam_m, spans_m, core_z_m, stage_travel_m, phase=0, **params):
+    """A simple cubic lattice beam (balls touching, ``beam_m`` = length, width, height) bent by the job.
+
+    Two stages of ``stage_travel_m`` with slow rollers, heavy damping and no gravity (the settings
+    these checks were made with); ``params`` add to or replace the job's parameters. Returns the
+    balls per direction (x, y, z), the job's summary and its directory.
+    """
+    n = tuple(round(size / (2 * r)) for size in beam_m)
     grid = np.array([(i, j, k) for k in range(n[2]) for j in range(n[1]) for i in range(n[0])], float)
     pos = r + 2 * r * grid
-    np.savez(path, pos_m=pos, radius_m=np.full(len(pos), r), phase=np.zeros(len(pos), int))
-    return len(pos)
+    np.savez(tmp / "beam.npz", pos_m=pos, radius_m=np.full(len(pos), r), phase=np.full(len(pos), phase))
+    job = {
+        "specimen_file": str(tmp / "beam.npz"),
+        "core": {"z_m": core_z_m, "radius_m": 0.003},
+        "beam": dict(zip(("length_m", "width_m", "height_m"), beam_m)),
+        "rollers": dict(zip(("support_span_m", "loading_span_m"), spans_m)),
+        "loading": {"n_stages": 2, "stage_travel_m": stage_travel_m, "speed_m_s": 0.02},
+        "gravity": False,
+        "damping": 0.7,
+        "profile_window_m": 0.03,
+        **params,
+    }
+    run_yade_job("four_point_bending", job, tmp / "run", timeout_s=300)
+    return n, read_json(tmp / "run", "summary.json"), tmp / "run"
 
 
 @pytest.fixture(scope="module")
 def bent_beam(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("fpb")
-    n = _cubic_beam(tmp / "beam.npz")
-    params = {
-        "specimen_file": str(tmp / "beam.npz"),
-        "core": {"z_m": Z_CORE, "radius_m": 0.003},
-        "beam": {"length_m": L, "width_m": W, "height_m": H},
-        "rollers": {"support_span_m": SUPPORT_SPAN, "loading_span_m": LOADING_SPAN},
-        # (the settings this check was made with: slower rollers, more damping, a wider gauge)
-        "loading": {"n_stages": 2, "stage_travel_m": 2e-4, "speed_m_s": 0.02},
-        "gravity": False,
-        "damping": 0.7,
-        "profile_window_m": 0.03,
-        "material": {"normal_cohesion_pa": 1e9, "shear_cohesion_pa": 1e9},
-    }
-    run_yade_job("four_point_bending", params, tmp / "run", timeout_s=300)
-    return n, read_json(tmp / "run", "summary.json"), tmp / "run"
+    n, summary, run_dir = bent_lattice_beam(
+        tmp_path_factory.mktemp("fpb"),
+        R,
+        (L, W, H),
+        (SUPPORT_SPAN, LOADING_SPAN),
+        Z_CORE,
+        2e-4,
+        material={"normal_cohesion_pa": 1e9, "shear_cohesion_pa": 1e9},
+    )
+    return n[0] * n[1] * n[2], summary, run_dir
 
 
 def test_supports_carry_the_applied_load_and_load_is_linear(bent_beam):

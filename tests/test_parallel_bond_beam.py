@@ -13,10 +13,9 @@ import math
 
 import numpy as np
 import pytest
+from test_four_point_bending import bent_lattice_beam
 
 from pavedem.config.contacts import ContactsConfig
-from pavedem.yade_scripts import run_yade_job
-from pavedem.yade_scripts.reader import read_json
 
 pytestmark = [pytest.mark.engine, pytest.mark.usefixtures("yade_available")]
 
@@ -47,14 +46,6 @@ def _contacts(friction: float) -> dict:
             }
         }
     ).to_job()
-
-
-def _lattice(path):
-    n = (round(L_BEAM / (2 * R)), round(W / (2 * R)), round(H / (2 * R)))
-    grid = np.array([(i, j, k) for k in range(n[2]) for j in range(n[1]) for i in range(n[0])], float)
-    pos = R + 2 * R * grid
-    np.savez(path, pos_m=pos, radius_m=np.full(len(pos), R), phase=np.full(len(pos), 2))
-    return n
 
 
 def timoshenko_load_per_travel_n_m(
@@ -102,22 +93,12 @@ def timoshenko_load_per_travel_n_m(
 
 @pytest.fixture(scope="module")
 def pb_beam(tmp_path_factory):
+    # mortar balls (phase 2) with parallel bonds through the law extension, stages of 0.1 mm
     tmp = tmp_path_factory.mktemp("pbbeam")
-    n = _lattice(tmp / "beam.npz")
-    params = {
-        "specimen_file": str(tmp / "beam.npz"),
-        "contacts": _contacts(friction=0.0),
-        "law_pass_interval": 10,
-        "core": {"z_m": R, "radius_m": 0.003},
-        "beam": {"length_m": L_BEAM, "width_m": W, "height_m": H},
-        "rollers": {"support_span_m": SUPPORT_SPAN, "loading_span_m": LOADING_SPAN},
-        "loading": {"n_stages": 2, "stage_travel_m": 1e-4, "speed_m_s": 0.02},
-        "gravity": False,
-        "damping": 0.7,
-        "profile_window_m": 0.03,
-    }
-    run_yade_job("four_point_bending", params, tmp / "run", timeout_s=300)
-    return n, read_json(tmp / "run", "summary.json")
+    beam, spans = (L_BEAM, W, H), (SUPPORT_SPAN, LOADING_SPAN)
+    job = {"contacts": _contacts(friction=0.0), "law_pass_interval": 10}
+    n, summary, _ = bent_lattice_beam(tmp, R, beam, spans, core_z_m=R, stage_travel_m=1e-4, phase=2, **job)
+    return n, summary
 
 
 def test_parallel_bond_beam_load_matches_two_modulus_timoshenko(pb_beam):
