@@ -218,3 +218,52 @@ def test_screening_ranks_both_parameters(calibration, tmp_path):
     assert sorted(r["parameter"] for r in s["ranking"]) == sorted([KM, CM])
     assert all(r["mu_star"] > 0 for r in s["ranking"])
     assert (tmp_path / "screen" / "ranking.csv").is_file() and (tmp_path / "screen" / "report.md").is_file()
+
+
+def test_stop_within_ends_the_fit_at_the_first_evaluation_that_meets_it(calibration, tmp_path):
+    import csv
+
+    with open(calibration["out"] / "trials.csv") as fh:
+        start = next(r for r in csv.DictReader(fh) if r["phase"] == "start")
+    # a tolerance the case's own values (evaluated first) just meet: one evaluation, then stop
+    pct = 100 * float(start["max_abs_error"]) * 1.01
+    cmd = _command(calibration["start"], calibration["target"], tmp_path / "stop", "--stop-within", f"{pct:.6g}")
+    runs = [subprocess.run(cmd, capture_output=True, text=True) for _ in range(2)]
+    for res in runs:
+        assert res.returncode == 0, res.stderr[-3000:]
+    first, again = (json.loads(r.stdout) for r in runs)
+    assert first["evaluations"] == 1 and first["new_evaluations"] == 1
+    assert first["polish"]["stopped"] == "target" and f"within {pct:.6g} %" in first["polish"]["message"]
+    assert again["new_evaluations"] == 0 and again["polish"]["stopped"] == "target"  # the stored trial meets it
+    # just below what the start reached: the search goes on past it
+    tighter = _command(
+        calibration["start"], calibration["target"], tmp_path / "on", "--stop-within", f"{pct / 1.02:.6g}"
+    )
+    tighter[tighter.index("--budget") + 1] = "3"
+    res = subprocess.run(tighter, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert json.loads(res.stdout)["evaluations"] >= 2  # went on past the start
+
+
+@pytest.mark.parametrize("value", ["0", "100", "-5"])
+def test_stop_within_outside_0_100_is_refused(value, tmp_path, capsys):
+    from pavedem.cli import main
+
+    target = tmp_path / "t.csv"
+    target.write_text("frequency_hz,dynamic_modulus_pa\n10,7e9\n")
+    code = main(
+        [
+            "calibrate",
+            "fit",
+            "yi2021-dynmod",
+            "--target",
+            str(target),
+            "--params",
+            f"{KM}=4e9:2.5e10:log",
+            "--stop-within",
+            value,
+            "--out",
+            str(tmp_path / "o"),
+        ]
+    )
+    assert code == 2 and "--stop-within" in capsys.readouterr().err and not (tmp_path / "o").exists()

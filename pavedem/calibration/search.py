@@ -21,6 +21,7 @@ Why this optimiser. The budget is 20-30 DEM runs of minutes to hours each, two a
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -30,7 +31,7 @@ import numpy as np
 from pavedem.calibration.space import from_unit
 from pavedem.calibration.targets import objective_parts, residuals
 
-__all__ = ["Search", "BudgetExhausted", "open_study", "polish_start", "local_sensitivity", "FD_STEP"]
+__all__ = ["Search", "BudgetExhausted", "TargetReached", "open_study", "polish_start", "local_sensitivity", "FD_STEP"]
 
 FD_STEP = 0.03  # forward-difference step of the polish, in unit coordinates (3 % of each range)
 PENALTY = 10.0  # residual of a failed run (a relative error of 1000 %)
@@ -38,6 +39,10 @@ PENALTY = 10.0  # residual of a failed run (a relative error of 1000 %)
 
 class BudgetExhausted(Exception):
     """The evaluation budget is spent."""
+
+
+class TargetReached(Exception):
+    """A finished trial meets the stopping tolerance at every target point (``Search.stop_within``)."""
 
 
 def open_study(path, seed: int = 0):
@@ -69,7 +74,10 @@ class Search:
     """Ask, run and tell calibration trials.
 
     ``run_points(named)`` runs ``[(name, values), ...]`` as one batch and returns each run's
-    record (``status``, ``summary`` with ``simulated``); ``budget`` caps the trials in the study.
+    record (``status``, ``summary`` with ``simulated``); ``budget`` caps the trials in the study;
+    ``stop_within`` (a fraction, optional) ends the search at the first finished trial whose every
+    weighted point is within it of the lab value, ``|s - t| <= stop_within |t|`` (stored trials
+    count: a rerun of a calibration that met it runs nothing).
     """
 
     study: object
@@ -81,11 +89,24 @@ class Search:
     log: object = print
     new_runs: int = 0
     cache: dict = field(default_factory=dict)
+    stop_within: float | None = None
+    reached: int | None = None  # number of the first trial within stop_within
 
     def __post_init__(self):
         for t in self.study.trials:
             if t.state.name in ("COMPLETE", "FAIL") and "u" in t.user_attrs:
                 self.cache[_key(t.user_attrs["u"])] = np.array(t.user_attrs["residuals"], float)
+            if t.state.name == "COMPLETE" and self.reached is None and self.within(t.user_attrs.get("simulated")):
+                self.reached = t.number
+
+    def within(self, simulated) -> bool:
+        """Every weighted target point within ``stop_within`` (relative) of its lab value."""
+        if self.stop_within is None or simulated is None:
+            return False
+        for p, s in zip(self.target.points, simulated):
+            if p.weight > 0 and (s is None or not math.isfinite(s) or abs(s - p.value) > self.stop_within * abs(p.value)):
+                return False
+        return True
 
     # -- trials -------------------------------------------------------------------------
     def _dists(self):
@@ -128,6 +149,8 @@ class Search:
                 t.set_user_attr(k, v)
             if ok:
                 self.study.tell(t, parts["objective"])
+                if self.reached is None and self.within(sim):
+                    self.reached = t.number
             else:
                 import optuna
 
@@ -164,6 +187,8 @@ class Search:
     def evaluate(self, us: list, phase: str) -> list:
         """Residual vectors at unit points ``us``: stored ones from the journal, the rest as one batch."""
         todo = [u for u in dict.fromkeys(_key(u) for u in us) if u not in self.cache]
+        if self.reached is not None:
+            raise TargetReached
         if self.n_trials() + len(todo) > self.budget:
             raise BudgetExhausted
         if todo:
@@ -174,14 +199,17 @@ class Search:
                 )
                 trials.append(self.study.ask(self._dists()))
             self._run(trials, [phase] * len(trials))
+            if self.reached is not None:
+                raise TargetReached
         return [self.cache[_key(u)] for u in us]
 
     # -- the two phases -------------------------------------------------------------------
     def explore(self, n_explore: int, workers: int, start_u=None) -> None:
         """TPE trials until ``n_explore`` have run (the case's own values first, when inside the box)."""
         if start_u is not None and self.n_trials() == 0 and _key(start_u) not in self.cache:
-            self.evaluate([start_u], "start")
-        while self.n_trials() < min(n_explore, self.budget):
+            with contextlib.suppress(TargetReached):
+                self.evaluate([start_u], "start")
+        while self.reached is None and self.n_trials() < min(n_explore, self.budget):
             k = min(workers, n_explore - self.n_trials(), self.budget - self.n_trials())
             trials = [self.study.ask(self._dists()) for _ in range(k)]
             for t in trials:
@@ -226,6 +254,17 @@ class Search:
             }
         except BudgetExhausted:
             return {"stopped": "budget", "message": "evaluation budget spent", "status": None, "jacobian": None}
+        except TargetReached:
+            return self.target_reached()
+
+    def target_reached(self) -> dict:
+        """The polish record of a search ended by ``stop_within``."""
+        return {
+            "stopped": "target",
+            "message": f"trial {self.reached} is within {100 * self.stop_within:g} % of the lab at every point",
+            "status": None,
+            "jacobian": None,
+        }
 
     def best(self):
         done = [t for t in self.study.trials if t.state.name == "COMPLETE"]

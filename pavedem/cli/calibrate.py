@@ -124,6 +124,7 @@ def _fit(args) -> int:
         local_cluster=args.local_cluster,
         screen=args.screen,
         explore=args.explore,
+        stop_within=None if args.stop_within is None else args.stop_within / 100,
         sampler_seed=args.sampler_seed,
         progress=not (args.json or args.no_progress),
     )
@@ -271,6 +272,13 @@ def register(sub) -> None:
         type=int,
         default=None,
         help="TPE trials before the least-squares polish (default max(parameters + 2, budget / 4))",
+    )
+    f.add_argument(
+        "--stop-within",
+        type=float,
+        metavar="PCT",
+        help="stop at the first evaluation within PCT %% of the lab at every target point (the case's own "
+        "values are evaluated first when inside the box); default: spend the budget",
     )
     f.add_argument("--seeds", type=int, default=1, help="specimens per evaluation, results averaged (default 1)")
     f.add_argument(

@@ -42,6 +42,9 @@ class CalibrationFit:
         Morris elementary effects instead of a fit: ranks the parameters (SALib).
     explore : int or None
         TPE trials before the least-squares polish (default max(k + 2, budget / 4)).
+    stop_within : float or None
+        Stop at the first evaluation within this fraction of the lab at every target point
+        (a stopping rule like the budget: not part of the calibration's inputs).
     """
 
     case: object
@@ -56,6 +59,7 @@ class CalibrationFit:
     local_cluster: int | None = None
     screen: bool = False
     explore: int | None = None
+    stop_within: float | None = None
     sampler_seed: int = 0
     progress: bool = True
     name: str = "calibrate-fit"
@@ -87,6 +91,10 @@ class CalibrationFit:
             raise InputError("--objective", self.objective, f"one of {', '.join(OBJECTIVES)}")
         if self.explore is not None and self.explore < 1:
             raise InputError("--explore", self.explore, "an integer >= 1")
+        if self.stop_within is not None and not (0 < self.stop_within < 1):
+            raise InputError("--stop-within", 100 * self.stop_within, "a tolerance in percent, above 0 and below 100")
+        if self.stop_within is not None and self.screen:
+            raise InputError("--stop-within", 100 * self.stop_within, "no --stop-within with --screen (no fit)")
         if self.target.study != self.study:
             raise InputError("--target", self.target.source, f"a target of {self.study}")
         base = self.base_case()
@@ -199,7 +207,9 @@ class CalibrationFit:
                 summary = write_screen_outputs(run, self, result, time.time() - t0)
                 return summary
             study = open_study(run.path / "trials.journal", self.sampler_seed)
-            search = Search(study, self.params, self.target, self.objective, run_points, self.budget, log)
+            search = Search(
+                study, self.params, self.target, self.objective, run_points, self.budget, log, stop_within=self.stop_within
+            )
             before = search.n_trials()
             log(
                 f"calibration of {', '.join(p.path for p in self.params)} against {self.target.source}: "
@@ -209,7 +219,9 @@ class CalibrationFit:
             search.explore(self.n_explore(), self.workers, self.start_point())
             polish = {"stopped": "budget", "message": "evaluation budget spent in the exploration", "jacobian": None}
             start = polish_start(search)
-            if start is None:  # no evaluation finished: nothing to polish from (the CLI says so)
+            if search.reached is not None:
+                polish = search.target_reached()
+            elif start is None:  # no evaluation finished: nothing to polish from (the CLI says so)
                 polish = {"stopped": "no-start", "message": "no evaluation finished", "jacobian": None}
             elif search.n_trials() < self.budget:
                 polish = search.polish(start)
