@@ -104,7 +104,9 @@ class Search:
         if self.stop_within is None or simulated is None:
             return False
         for p, s in zip(self.target.points, simulated):
-            if p.weight > 0 and (s is None or not math.isfinite(s) or abs(s - p.value) > self.stop_within * abs(p.value)):
+            if p.weight > 0 and (
+                s is None or not math.isfinite(s) or abs(s - p.value) > self.stop_within * abs(p.value)
+            ):
                 return False
         return True
 

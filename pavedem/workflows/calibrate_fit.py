@@ -208,7 +208,14 @@ class CalibrationFit:
                 return summary
             study = open_study(run.path / "trials.journal", self.sampler_seed)
             search = Search(
-                study, self.params, self.target, self.objective, run_points, self.budget, log, stop_within=self.stop_within
+                study,
+                self.params,
+                self.target,
+                self.objective,
+                run_points,
+                self.budget,
+                log,
+                stop_within=self.stop_within,
             )
             before = search.n_trials()
             log(
