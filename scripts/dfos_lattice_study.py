@@ -31,7 +31,6 @@ CONFIGS = {
 }
 QUICK = ("cubic", 0.004)  # the quick preset's own lattice and radius: no --set for them
 SPAN = "100mm"
-SENSOR_MODULUS_MPA = 3000.0  # the built-in case's sensor (pavedem/config/cases/dfos-4pb/sensor.toml)
 
 
 def overrides(label: str) -> list[str]:
@@ -80,6 +79,7 @@ def _finished_seeds(run_dir: Path):
 def collect(root: Path) -> list[dict]:
     """One row per finished seed of every configuration run under ``root``."""
     from pavedem.workflows.dfos_4pb import pair_result
+    from pavedem.yade_scripts.reader import job_wall_s, read_records
 
     rows = []
     for label, (lattice, radius_m) in CONFIGS.items():
@@ -107,21 +107,28 @@ def collect(root: Path) -> list[dict]:
                     "load_ratio_II_over_I": load_ii / load_i,
                     "quasi_static": r["quasi_static_I"] and r["quasi_static_II"],
                     "steps_condition_I": int(cond_i["stages"]["iter"][-1]),
-                    "engine_wall_s_condition_I": round(cond_i["wall_s"], 1),
+                    # summed over the processes of a resumed step (the done record is the last one's)
+                    "engine_wall_s_condition_I": round(job_wall_s(read_records(cond_i["dir"])), 1),
+                    "sensor_modulus_mpa": float(cond_ii["params"]["sensor"]["modulus_pa"]) / 1e6,
                 }
             )
     return rows
 
 
 def per_config(rows: list[dict]) -> list[dict]:
-    """Mean, standard deviation (ddof 1), min and max over seeds per configuration."""
+    """Mean, standard deviation (ddof 1), min and max over the quasi-static seeds per configuration.
+
+    Seeds that failed a quasi-static check are left out, as the study's own summary does, and counted.
+    """
     out = []
     for label in CONFIGS:
-        sel = [r for r in rows if r["config"] == label]
+        every = [r for r in rows if r["config"] == label]
+        sel = [r for r in every if r["quasi_static"]]
         if not sel:
             continue
         entry = {"config": label, "lattice": sel[0]["lattice"], "ball_radius_mm": sel[0]["ball_radius_mm"]}
         entry["n_seeds"] = len(sel)
+        entry["n_rejected_quasi_static"] = len(every) - len(sel)
         for key in ("coefficient", "beam_modulus_mpa_condition_I", "load_ratio_II_over_I"):
             v = np.array([r[key] for r in sel], float)
             entry[f"{key}_mean"] = float(v.mean())
@@ -132,7 +139,7 @@ def per_config(rows: list[dict]) -> list[dict]:
         entry["ms_per_step_condition_I"] = float(
             np.mean([1e3 * r["engine_wall_s_condition_I"] / r["steps_condition_I"] for r in sel])
         )
-        entry["sensor_over_beam_modulus"] = SENSOR_MODULUS_MPA / entry["beam_modulus_mpa_condition_I_mean"]
+        entry["sensor_over_beam_modulus"] = sel[0]["sensor_modulus_mpa"] / entry["beam_modulus_mpa_condition_I_mean"]
         out.append(entry)
     return out
 
@@ -144,11 +151,14 @@ def figure(rows: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    rows = [r for r in rows if r["quasi_static"]]
+    travel_mm = rows[0]["roller_travel_mm"]
     panels = (
         ("beam_modulus_mpa_condition_I", "effective beam modulus, Condition I (MPa)"),
         ("coefficient", "correction coefficient k (through origin)"),
-        ("load_ratio_II_over_I", "load at 1.5 mm, Condition II / I"),
+        ("load_ratio_II_over_I", f"load at {travel_mm:g} mm of travel, Condition II / I"),
     )
+    shift = {"cubic": -0.04, "fcc": 0.04}  # mm: side by side where both lattices share a radius
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
     for ax, (key, label) in zip(axes, panels):
         for lattice, colour in (("cubic", "tab:blue"), ("fcc", "tab:orange")):
@@ -157,11 +167,13 @@ def figure(rows: list[dict], path: Path) -> None:
                 continue
             radii = sorted({r["ball_radius_mm"] for r in sel})
             vals = [np.array([r[key] for r in sel if r["ball_radius_mm"] == rad]) for rad in radii]
-            ax.scatter([r["ball_radius_mm"] for r in sel], [r[key] for r in sel], color=colour, s=14, alpha=0.6)
+            dx = shift[lattice]
+            ax.scatter([r["ball_radius_mm"] + dx for r in sel], [r[key] for r in sel], color=colour, s=14, alpha=0.6)
             mean = np.array([v.mean() for v in vals])
-            ax.plot(radii, mean, "o-", color=colour, label=f"{lattice} (mean over seeds)")
+            xs = np.array(radii) + dx
+            ax.plot(xs, mean, "o-", color=colour, label=f"{lattice} (mean over seeds; band: min-max)")
             if len(radii) > 1:
-                ax.fill_between(radii, [v.min() for v in vals], [v.max() for v in vals], color=colour, alpha=0.15)
+                ax.fill_between(xs, [v.min() for v in vals], [v.max() for v in vals], color=colour, alpha=0.15)
         if key == "coefficient":
             ax.axhline(1.7699, color="k", ls="--", lw=1, label="paper, Table 9 mean at 3000 MPa")
         if key == "load_ratio_II_over_I":

@@ -235,6 +235,8 @@ def test_stop_within_ends_the_fit_at_the_first_evaluation_that_meets_it(calibrat
     assert first["evaluations"] == 1 and first["new_evaluations"] == 1
     assert first["polish"]["stopped"] == "target" and f"within {pct:.6g} %" in first["polish"]["message"]
     assert again["new_evaluations"] == 0 and again["polish"]["stopped"] == "target"  # the stored trial meets it
+    assert first["reached_trial"] == first["best"]["trial"] == 0 and first["stop_within_pct"] == float(f"{pct:.6g}")
+    assert "first evaluation within" in (tmp_path / "stop" / "report.md").read_text()
     # just below what the start reached: the search goes on past it
     tighter = _command(
         calibration["start"], calibration["target"], tmp_path / "on", "--stop-within", f"{pct / 1.02:.6g}"

@@ -205,3 +205,29 @@ def test_cli_refuses_an_out_dir_of_other_inputs(tmp_path, capsys, yade_available
     assert code == 2
     assert "other inputs" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json"]
+
+
+def test_stop_within_picks_the_best_case_among_trials_that_meet_it(tmp_path):
+    # trial 0: errors 0 / 0 / 12 % (lowest RMS), trial 1: 9 % everywhere; with --stop-within 10 the
+    # search stops on trial 1 and the best case must be trial 1, not the lower-RMS trial 0
+    import optuna
+
+    from pavedem.calibration.search import Search
+
+    target_csv = tmp_path / "t.csv"
+    target_csv.write_text("rate_1_s,peak_stress_pa\n0.005,1e6\n0.0005,1e6\n0.00005,1e6\n")
+    target = read_target(target_csv, "cai2013-csr")
+    study = optuna.create_study(direction="minimize")
+    for sim in ([1e6, 1e6, 1.12e6], [1.09e6, 1.09e6, 1.09e6]):
+        parts = objective_parts(target, sim)
+        study.add_trial(
+            optuna.trial.create_trial(
+                params={"u0": 0.5},
+                distributions={"u0": optuna.distributions.FloatDistribution(0, 1)},
+                value=parts["objective"],
+                user_attrs={"u": [0.5], "simulated": sim, "residuals": residuals(target, sim).tolist()},
+            )
+        )
+    search = Search(study, (), target, "relative", None, budget=10, log=lambda s: None, stop_within=0.10)
+    assert search.reached == 1 and search.best().number == 1
+    assert Search(study, (), target, "relative", None, budget=10, log=lambda s: None).best().number == 0

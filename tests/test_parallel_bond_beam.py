@@ -17,6 +17,8 @@ from test_four_point_bending import bent_lattice_beam
 
 from pavedem.config.contacts import ContactsConfig
 
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz  # numpy >= 2 / 1.x
+
 pytestmark = [pytest.mark.engine, pytest.mark.usefixtures("yade_available")]
 
 R = 0.005  # ball radius (m); lattice spacing d = 2R
@@ -83,9 +85,9 @@ def timoshenko_load_per_travel_n_m(
     e_c, e_t = (kn + kb) / d, (kn + kb if linear_tension else kb) / d  # moduli of the lattice (N/m^2)
     zn = h * math.sqrt(e_c) / (math.sqrt(e_c) + math.sqrt(e_t))  # force balance: e_t zn^2 = e_c (h - zn)^2
     e = np.where(zc > zn, e_c, e_t)
-    first = np.array([np.trapezoid(e[zc >= s] * (zc[zc >= s] - zn), zc[zc >= s]) * b for s in zc])
-    inertia = np.trapezoid(e * (zc - zn) ** 2, zc) * b
-    shear_area = 1.0 / np.trapezoid((first / (inertia * b)) ** 2 * b, zc)  # kappa A
+    first = np.array([_trapezoid(e[zc >= s] * (zc[zc >= s] - zn), zc[zc >= s]) * b for s in zc])
+    inertia = _trapezoid(e * (zc - zn) ** 2, zc) * b
+    shear_area = 1.0 / _trapezoid((first / (inertia * b)) ** 2 * b, zc)  # kappa A
     g = ksb / (2 * d)
     per_f = a_m**2 * (3 * support_span_m - 4 * a_m) / (6 * ei) + (a_m / (shear_area * g) if shear else 0.0)
     return 2.0 / per_f, {"ei_n_m2": float(ei), "kappa": float(shear_area / (b * h)), "neutral_axis_m": z0}
@@ -111,7 +113,9 @@ def test_parallel_bond_beam_load_matches_two_modulus_timoshenko(pb_beam):
     # gives +27 %, a linear part that pulls (one modulus) about twice the load
     assert timoshenko_load_per_travel_n_m(*args, shear=False)[0] > 1.2 * slope
     assert timoshenko_load_per_travel_n_m(*args, linear_tension=True)[0] > 1.5 * slope
+    assert len(summary["stages"]) == 2
     for stage in summary["stages"]:
         assert stage["quasi_static"], stage
-        # measured +3 % (the closed form neglects the rollers' local load spreading over 3 balls)
+        # measured +3 %: the rolling springs of the vertical bonds, which resist the shear warping of
+        # the section, are left out of the closed form (kr / (ksb d^2) is about 0.19 here)
         assert stage["load_n"] / stage["roller_travel_m"] == pytest.approx(slope, rel=0.06), parts

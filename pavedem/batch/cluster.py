@@ -220,8 +220,21 @@ def check_submission(cluster, kind: str) -> None:
         raise SetupError(f"SLURM refuses the batch's job script (sbatch --test-only): {proc.stderr.strip()[-800:]}")
 
 
-# SLURM job states in which a job may still start its worker (squeue %T)
-_SLURM_ACTIVE = {"PENDING", "CONFIGURING", "RUNNING", "COMPLETING", "SUSPENDED", "REQUEUED", "RESIZING", "SIGNALING"}
+# SLURM job states after which a job can no longer start its worker (squeue %T); a job squeue has
+# forgotten counts as ended too. Every other state (pending, running, held, requeued...) is waited for.
+_SLURM_ENDED = {
+    "BOOT_FAIL",
+    "CANCELLED",
+    "COMPLETED",
+    "DEADLINE",
+    "FAILED",
+    "NODE_FAIL",
+    "OUT_OF_MEMORY",
+    "PREEMPTED",
+    "REVOKED",
+    "TIMEOUT",
+}
+_WATCH_EVERY_S = 15.0  # squeue at most this often (the keeper ticks every _KEEP_JOBS_S)
 
 
 class JobWatch:
@@ -229,15 +242,21 @@ class JobWatch:
 
     Such a job (a worker Python missing on the compute node, a prologue that fails) stays in
     dask-jobqueue's list of workers as if it were still starting, and the batch would wait for
-    it forever. Jobs still queued are not a failure (a queue may take hours), nor is a job lost
-    after its worker connected (its runs are resubmitted). SLURM only: PBS jobs are not watched.
+    it forever; so does a job whose submission failed (no job id). Jobs still queued or held are
+    not a failure (a queue may take hours), nor is a job lost after its worker connected (its
+    runs are resubmitted in a new job). Jobs are told apart by their SLURM job id (a replacement
+    job reuses its predecessor's worker name). SLURM only, and not for jobs sent to another
+    cluster (``--clusters``/``-M`` in ``job_extra``): PBS jobs are not watched.
     """
 
-    def __init__(self, cluster, kind: str, log_dir):
-        self.cluster, self.kind, self.log_dir = cluster, kind, Path(log_dir)
-        self.connected: set = set()  # worker names seen on the scheduler
+    def __init__(self, cluster, kind: str, log_dir, job_extra=()):
+        self.cluster, self.log_dir = cluster, Path(log_dir)
+        other_cluster = any(str(x).lstrip().startswith(("--clusters", "-M")) for x in job_extra or ())
+        self.active = kind == "slurm" and not other_cluster
+        self.connected_jobs: set = set()  # SLURM job ids whose worker reached the scheduler
         self.error: str | None = None
         self._dead_polls = 0
+        self._next_look = 0.0
 
     def _states(self, job_ids) -> dict | None:
         """SLURM state per job id (a job squeue has forgotten is absent); None when squeue cannot answer."""
@@ -256,28 +275,40 @@ class JobWatch:
             return None  # slurmctld busy or away: decide nothing this time
         return dict(line.split()[:2] for line in proc.stdout.splitlines() if len(line.split()) >= 2)
 
-    def poll(self) -> None:
+    def _not_stuck(self) -> None:
+        self._dead_polls = 0
+
+    def poll(self, now: float | None = None) -> None:
         """One look at the jobs (from the keeper thread); sets :attr:`error` on the second dead look."""
-        if self.kind != "slurm" or self.error:
+        import time
+
+        if not self.active or self.error:
             return
-        workers = (self.cluster.scheduler_info or {}).get("workers", {})
-        self.connected |= {str(w.get("name")) for w in workers.values()}
         jobs = {str(name): getattr(job, "job_id", None) for name, job in list(self.cluster.workers.items())}
-        if workers or not jobs or None in jobs.values():
-            self._dead_polls = 0
+        workers = (self.cluster.scheduler_info or {}).get("workers", {})
+        for w in workers.values():
+            if jobs.get(str(w.get("name"))):
+                self.connected_jobs.add(jobs[str(w.get("name"))])
+        if workers or not jobs or set(self.cluster.worker_spec) - set(self.cluster.workers):
+            return self._not_stuck()  # a worker is up, or a job is being (re)submitted
+        if any(jid in self.connected_jobs for jid in jobs.values()):
+            return self._not_stuck()  # a connected job not forgotten yet: the keeper replaces it
+        now = time.monotonic() if now is None else now
+        if now < self._next_look:
             return
-        dead = {name: jid for name, jid in jobs.items() if name not in self.connected}
-        states = self._states(list(jobs.values())) if len(dead) == len(jobs) else None
-        if states is None or any(states.get(jid) in _SLURM_ACTIVE for jid in dead.values()):
-            self._dead_polls = 0
-            return
+        self._next_look = now + _WATCH_EVERY_S
+        submitted = [jid for jid in jobs.values() if jid]
+        states = self._states(submitted) if submitted else {}
+        if states is None or any(states.get(jid, "ENDED") not in _SLURM_ENDED | {"ENDED"} for jid in submitted):
+            return self._not_stuck()
         self._dead_polls += 1
-        if self._dead_polls < 2:  # the same answer twice, _KEEP_JOBS_S apart
+        if self._dead_polls < 2:  # the same answer twice, _WATCH_EVERY_S apart
             return
-        ids = sorted(dead.values(), key=lambda j: int(j) if j.isdigit() else 0)
-        told = ", ".join(f"{j} {states.get(j, 'gone from squeue')}" for j in ids)
-        self.error = f"every SLURM job of the batch ended before its Dask worker connected (jobs {told})"
-        logs = sorted(self.log_dir.glob(f"*-{ids[-1]}.err"))
+        ids = sorted(submitted, key=lambda j: int(j) if j.isdigit() else 0)
+        told = [f"{j} {states.get(j, 'gone from squeue')}" for j in ids]
+        told += ["submission failed (no job id)"] * (len(jobs) - len(submitted))
+        self.error = f"every SLURM job of the batch ended before its Dask worker connected (jobs {', '.join(told)})"
+        logs = sorted(self.log_dir.glob(f"*-{ids[-1]}.err")) if ids else []
         if logs:
             tail = logs[-1].read_text(errors="replace").strip().splitlines()[-12:]
             self.error += f"; the job's error log {logs[-1]}:\n" + "\n".join(tail)
@@ -317,7 +348,9 @@ def job_queue_client(spec: ClusterSpec, threads: int, log_dir, n_runs: int):
             cluster.close()
             raise
         stop = threading.Event()
-        watch = JobWatch(cluster, spec.kind, log_dir)
+        watch = JobWatch(
+            cluster, spec.kind, spec.options.get("log_directory", log_dir), spec.options.get("job_extra", ())
+        )
         keeper = threading.Thread(
             target=_keep_jobs, args=(cluster, jobs, stop, watch), daemon=True, name="pavedem-jobs"
         )

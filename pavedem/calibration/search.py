@@ -269,8 +269,11 @@ class Search:
         }
 
     def best(self):
+        """The finished trial of lowest objective; with ``stop_within``, among those that meet it if any do."""
         done = [t for t in self.study.trials if t.state.name == "COMPLETE"]
-        return min(done, key=lambda t: t.value) if done else None
+        meeting = [t for t in done if self.within(t.user_attrs.get("simulated"))]
+        pool = meeting or done
+        return min(pool, key=lambda t: t.value) if pool else None
 
 
 def polish_start(search: Search):

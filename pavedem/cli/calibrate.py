@@ -156,6 +156,7 @@ def _fit(args) -> int:
             + ", ".join(f"{k} = {v:.6g}" for k, v in b["values"].items())
             + f"; objective {100 * b['objective']:.2f} %, largest error {100 * b['max_abs_error']:.2f} %"
         )
+        print(f"stopped: {summary['polish']['stopped']} ({summary['polish']['message']})")
         print(f"report: {run.path / 'report.md'}; case file: {run.path / 'best_case.toml'}")
     elif args.screen:
         print("ranking (Morris mu*): " + " > ".join(r["parameter"] for r in summary["ranking"]))

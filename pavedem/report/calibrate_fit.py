@@ -162,6 +162,8 @@ def write_fit_outputs(run, fit, result: dict, wall_s: float) -> dict:
         "failed_evaluations": int((frame["state"] == "FAIL").sum()) if len(frame) else 0,
         "explore_trials": fit.n_explore(),
         "polish": {k: v for k, v in polish.items() if k != "jacobian"},
+        "stop_within_pct": None if fit.stop_within is None else round(100 * fit.stop_within, 9),
+        "reached_trial": search.reached,
         "seeds": fit.seeds,
         "wall_time_s": round(wall_s, 1),
         "best": None,
@@ -215,6 +217,22 @@ def _pct(x) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:+.2f} %"
 
 
+def _search_line(s: dict) -> str:
+    """How the search went and why it stopped."""
+    if s["polish"]["stopped"] == "target":
+        return (
+            f"**Search**: stopped at trial {s['reached_trial']}, the first evaluation within {s['stop_within_pct']:g} % "
+            f"of the lab at every target point (`--stop-within`; the case's own values go first when inside "
+            f"the bounds), after {s['evaluations']} evaluation(s) of up to {s['explore_trials']} TPE trials and "
+            "the least-squares polish."
+        )
+    return (
+        f"**Search**: {s['explore_trials']} TPE trials (optuna; the case's own values first when inside the "
+        f"bounds), then SciPy least squares (trf) with a batched finite-difference Jacobian: "
+        f"{s['polish']['stopped']} ({s['polish']['message']})."
+    )
+
+
 def _report(fit, s: dict) -> str:
     lines = [f"# Calibration of {fit.case.name} ({fit.study}) against `{fit.target.source}`", ""]
     b = s["best"]
@@ -229,9 +247,7 @@ def _report(fit, s: dict) -> str:
             f"invocation, {s['stored_before']} stored before), {s['failed_evaluations']} failed, each "
             f"{fit.seeds} specimen(s); {s['evaluations_wall_s']} s of evaluation wall time in all (summed over "
             f"the runs), {s['wall_time_s']} s wall in this invocation.",
-            f"**Search**: {s['explore_trials']} TPE trials (optuna; the case's own values first when inside the "
-            f"bounds), then SciPy least squares (trf) with a batched finite-difference Jacobian: "
-            f"{s['polish']['stopped']} ({s['polish']['message']}).",
+            _search_line(s),
             "",
             "| parameter | best | searched |",
             "|---|---|---|",

@@ -92,9 +92,13 @@ class CalibrationFit:
         if self.explore is not None and self.explore < 1:
             raise InputError("--explore", self.explore, "an integer >= 1")
         if self.stop_within is not None and not (0 < self.stop_within < 1):
-            raise InputError("--stop-within", 100 * self.stop_within, "a tolerance in percent, above 0 and below 100")
+            raise InputError(
+                "--stop-within", round(100 * self.stop_within, 9), "a tolerance in percent, above 0 and below 100"
+            )
         if self.stop_within is not None and self.screen:
-            raise InputError("--stop-within", 100 * self.stop_within, "no --stop-within with --screen (no fit)")
+            raise InputError(
+                "--stop-within", round(100 * self.stop_within, 9), "no --stop-within with --screen (no fit)"
+            )
         if self.target.study != self.study:
             raise InputError("--target", self.target.source, f"a target of {self.study}")
         base = self.base_case()
@@ -222,7 +226,8 @@ class CalibrationFit:
                 f"calibration of {', '.join(p.path for p in self.params)} against {self.target.source}: "
                 f"{before} stored trial(s), budget {self.budget}"
             )
-            search.resume_unfinished()
+            if search.reached is None:  # stored trials that already meet --stop-within: nothing to resume
+                search.resume_unfinished()
             search.explore(self.n_explore(), self.workers, self.start_point())
             polish = {"stopped": "budget", "message": "evaluation budget spent in the exploration", "jacobian": None}
             start = polish_start(search)
