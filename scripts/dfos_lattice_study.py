@@ -115,6 +115,32 @@ def collect(root: Path) -> list[dict]:
     return rows
 
 
+def collect_condition_i_only(root: Path) -> list[dict]:
+    """Seeds whose Condition I finished but not yet Condition II: the beam modulus alone."""
+    from pavedem.workflows.bending import read_bending, step_beam_modulus_pa
+
+    rows = []
+    for label, (lattice, radius_m) in CONFIGS.items():
+        for seed_dir in sorted((root / "dfos-4pb" / f"lattice-{label}").glob("seed-*")):
+            i, ii = (seed_dir / f"span-{SPAN}" / f"condition-{c}" for c in ("I", "II"))
+            if (i / "stages.csv").is_file() and not (ii / "stages.csv").is_file():
+                cond = read_bending(i)
+                rows.append(
+                    {
+                        "config": label,
+                        "lattice": lattice,
+                        "ball_radius_mm": radius_m * 1e3,
+                        "seed": int(seed_dir.name.split("-")[1]),
+                        "particles_condition_I": int(cond["summary"]["n_spheres"]),
+                        "beam_modulus_mpa_condition_I": step_beam_modulus_pa(cond) / 1e6,
+                        "load_n_condition_I": float(cond["stages"]["load_n"][-1]),
+                        "quasi_static_I": bool(np.all(cond["stages"]["quasi_static"])),
+                        "steps_condition_I": int(cond["stages"]["iter"][-1]),
+                    }
+                )
+    return rows
+
+
 def per_config(rows: list[dict]) -> list[dict]:
     """Mean, standard deviation (ddof 1), min and max over the quasi-static seeds per configuration.
 
@@ -144,7 +170,7 @@ def per_config(rows: list[dict]) -> list[dict]:
     return out
 
 
-def figure(rows: list[dict], path: Path) -> None:
+def figure(rows: list[dict], path: Path, partial: list[dict] = ()) -> None:
     """Beam modulus, coefficient and Condition II / I load against ball radius, bands over seeds."""
     import matplotlib
 
@@ -158,7 +184,7 @@ def figure(rows: list[dict], path: Path) -> None:
         ("coefficient", "correction coefficient k (through origin)"),
         ("load_ratio_II_over_I", f"load at {travel_mm:g} mm of travel, Condition II / I"),
     )
-    shift = {"cubic": -0.04, "fcc": 0.04}  # mm: side by side where both lattices share a radius
+    shift = {"cubic": -0.05, "fcc": 0.05}  # mm: side by side where both lattices share a radius
     fig, axes = plt.subplots(1, 3, figsize=(13, 4.2))
     for ax, (key, label) in zip(axes, panels):
         for lattice, colour in (("cubic", "tab:blue"), ("fcc", "tab:orange")):
@@ -174,10 +200,25 @@ def figure(rows: list[dict], path: Path) -> None:
             ax.plot(xs, mean, "o-", color=colour, label=f"{lattice} (mean over seeds; band: min-max)")
             if len(radii) > 1:
                 ax.fill_between(xs, [v.min() for v in vals], [v.max() for v in vals], color=colour, alpha=0.15)
+        if key == "beam_modulus_mpa_condition_I" and partial:
+            for lattice, colour in (("cubic", "tab:blue"), ("fcc", "tab:orange")):
+                sel = [r for r in partial if r["lattice"] == lattice and r["quasi_static_I"]]
+                if sel:
+                    ax.scatter(
+                        [r["ball_radius_mm"] + shift[lattice] for r in sel],
+                        [r[key] for r in sel],
+                        facecolors="none",
+                        edgecolors=colour,
+                        s=40,
+                        label=f"{lattice}, Condition I only (II running)",
+                    )
         if key == "coefficient":
             ax.axhline(1.7699, color="k", ls="--", lw=1, label="paper, Table 9 mean at 3000 MPa")
         if key == "load_ratio_II_over_I":
             ax.axhline(1.0, color="grey", lw=0.8)
+        radii_mm = sorted({1e3 * r for _, r in CONFIGS.values()})
+        ax.set_xlim(radii_mm[0] - 0.4, radii_mm[-1] + 0.4)  # every configured radius, run or not yet
+        ax.set_xticks(radii_mm)
         ax.set_xlabel("mortar ball radius (mm)")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -186,6 +227,38 @@ def figure(rows: list[dict], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def table_md(configs: list[dict], rows: list[dict]) -> str:
+    """Markdown tables: per configuration (mean +- sd over the quasi-static seeds) and per seed."""
+    lines = [
+        "| lattice | ball radius | balls (I) | seeds | beam modulus I (MPa) | sensor / beam | k (through origin) "
+        "| load II / I | ms per step (I) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in configs:
+        rejected = f" (+{c['n_rejected_quasi_static']} rejected)" if c["n_rejected_quasi_static"] else ""
+        lines.append(
+            f"| {c['lattice']} | {c['ball_radius_mm']:g} mm | {c['particles_condition_I']:,} | {c['n_seeds']}{rejected} "
+            f"| {c['beam_modulus_mpa_condition_I_mean']:.1f} +- {c['beam_modulus_mpa_condition_I_sd']:.1f} "
+            f"| {c['sensor_over_beam_modulus']:.0f} "
+            f"| {c['coefficient_mean']:.3f} +- {c['coefficient_sd']:.3f} ({c['coefficient_min']:.3f}-{c['coefficient_max']:.3f}) "
+            f"| {c['load_ratio_II_over_I_mean']:.3f} +- {c['load_ratio_II_over_I_sd']:.3f} "
+            f"| {c['ms_per_step_condition_I']:.1f} |"
+        )
+    lines += [
+        "",
+        "| config | seed | k (95 % interval) | beam modulus I / II (MPa) | load I / II at the last stage (N) | quasi-static |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['config']} | {r['seed']} | {r['coefficient']:.3f} ({r['coefficient_ci_low']:.3f}-"
+            f"{r['coefficient_ci_high']:.3f}) | {r['beam_modulus_mpa_condition_I']:.1f} / "
+            f"{r['beam_modulus_mpa_condition_II']:.1f} | {r['load_n_condition_I']:,.0f} / {r['load_n_condition_II']:,.0f} "
+            f"| {'yes' if r['quasi_static'] else 'no'} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -204,7 +277,18 @@ def report(root: Path, out: Path) -> int:
     _write_csv(out / "seeds.csv", rows)
     configs = per_config(rows)
     _write_csv(out / "configs.csv", configs)
-    figure(rows, out / "lattice_resolution.png")
+    partial = collect_condition_i_only(root)
+    figure(rows, out / "lattice_resolution.png", partial)
+    text = table_md(configs, rows)
+    if partial:
+        _write_csv(out / "condition_I_only.csv", partial)
+        text += "\nCondition I finished, Condition II not yet:\n\n| config | seed | balls | beam modulus I (MPa) | load I (N) |\n"
+        text += "|---|---|---|---|---|\n" + "".join(
+            f"| {r['config']} | {r['seed']} | {r['particles_condition_I']:,} | {r['beam_modulus_mpa_condition_I']:.1f} "
+            f"| {r['load_n_condition_I']:,.0f} |\n"
+            for r in partial
+        )
+    (out / "table.md").write_text(text)
     for c in configs:
         print(
             f"{c['config']:>12}: {c['n_seeds']} seeds, {c['particles_condition_I']} balls, "
