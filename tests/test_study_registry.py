@@ -167,7 +167,7 @@ def test_resume_refuses_a_run_directory_it_cannot_read(manifest, inputs, said, t
         (["reproduce", "cai2013-csr", "--out-id", "../elsewhere"], "--out-id"),
         # values that would share one step directory (its tag): rate-0.005, 10hz, span-100mm
         (["reproduce", "cai2013-csr", "--rates", "0.005,0.0050000001"], "--rates"),
-        (["reproduce", "yi2021-dynmod", "--frequencies", "10,10.0000001"], "frequencies_hz"),
+        (["reproduce", "yi2021-dynmod", "--frequencies", "10,10.0000001"], "--frequencies"),
         (["reproduce", "yi2021-dynmod", "--ageing", "none,none"], "ageing"),
         (["reproduce", "dfos-4pb", "--roller-spacing", "100,100.3"], "--roller-spacing"),
         (["reproduce", "dfos-orthogonal", "--local-cluster", "0"], "--local-cluster"),
