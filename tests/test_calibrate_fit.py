@@ -245,27 +245,3 @@ def test_stop_within_ends_the_fit_at_the_first_evaluation_that_meets_it(calibrat
     res = subprocess.run(tighter, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-3000:]
     assert json.loads(res.stdout)["evaluations"] >= 2  # went on past the start
-
-
-@pytest.mark.parametrize("value", ["0", "100", "-5"])
-def test_stop_within_outside_0_100_is_refused(value, tmp_path, capsys):
-    from pavedem.cli import main
-
-    target = tmp_path / "t.csv"
-    target.write_text("frequency_hz,dynamic_modulus_pa\n10,7e9\n")
-    code = main(
-        [
-            "calibrate",
-            "fit",
-            "yi2021-dynmod",
-            "--target",
-            str(target),
-            "--params",
-            f"{KM}=4e9:2.5e10:log",
-            "--stop-within",
-            value,
-            "--out",
-            str(tmp_path / "o"),
-        ]
-    )
-    assert code == 2 and "--stop-within" in capsys.readouterr().err and not (tmp_path / "o").exists()

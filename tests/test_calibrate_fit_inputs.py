@@ -231,3 +231,13 @@ def test_stop_within_picks_the_best_case_among_trials_that_meet_it(tmp_path):
     search = Search(study, (), target, "relative", None, budget=10, log=lambda s: None, stop_within=0.10)
     assert search.reached == 1 and search.best().number == 1
     assert Search(study, (), target, "relative", None, budget=10, log=lambda s: None).best().number == 0
+
+
+@pytest.mark.parametrize("value", ["0", "100", "-5"])
+def test_stop_within_outside_0_100_is_refused(value, tmp_path, capsys):
+    from pavedem.cli import main
+
+    target = _csv(tmp_path, "frequency_hz,dynamic_modulus_pa\n10,7e9\n")
+    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"--stop-within={value}"]
+    assert main(["calibrate", "fit", "yi2021-dynmod", *args, "--out", str(tmp_path / "o")]) == 2
+    assert "--stop-within" in capsys.readouterr().err and not (tmp_path / "o").exists()
