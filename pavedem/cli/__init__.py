@@ -49,8 +49,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a batch system's cancel): handled like Ctrl-C, so no engine outlives the driver."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the process exit code."""
+    """Run the command line; returns the process exit code (143 after SIGTERM, 130 after Ctrl-C)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -69,9 +90,9 @@ def main(argv: list[str] | None = None) -> int:
         return exc.exit_code
     except SystemExit as exc:  # `pavedem run CASE ...`: the case's study parses its options late
         return int(exc.code or 0)
-    except KeyboardInterrupt:
-        print("pavedem: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # the running engine's process group is killed on the way out
+        print("pavedem: terminated" if isinstance(exc, Terminated) else "pavedem: interrupted", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
