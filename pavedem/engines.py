@@ -9,6 +9,7 @@ import shutil
 import signal
 import subprocess
 import tempfile
+import threading
 from dataclasses import asdict, dataclass, field
 from functools import cache
 
@@ -24,6 +25,8 @@ __all__ = [
     "INSTALL_HINT",
     "popen_engine",
     "wait_or_kill",
+    "kill_live_engines",
+    "allow_new_engines",
     "require_yade",
     "require_yade_features",
     "yade_version_tuple",
@@ -206,6 +209,32 @@ def doctor_report() -> dict:
     return report
 
 
+# engines started by this process and not yet waited for, so that an interrupt in the main thread can
+# stop the ones that worker threads wait on (the main thread's own wait kills its engine itself)
+_LIVE: set = set()
+_LIVE_LOCK = threading.Lock()
+_STOPPING = threading.Event()
+
+
+def kill_live_engines() -> int:
+    """Kill the process group of every engine still running, and refuse new ones until
+    :func:`allow_new_engines`. For an interrupt while worker threads wait on engines; returns how many."""
+    with _LIVE_LOCK:
+        _STOPPING.set()
+        procs = [p for p in _LIVE if p.poll() is None]
+    for proc in procs:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    return len(procs)
+
+
+def allow_new_engines() -> None:
+    """Undo :func:`kill_live_engines`' refusal (once the interrupted work has been wound up)."""
+    _STOPPING.clear()
+
+
 def popen_engine(argv, **kwargs) -> subprocess.Popen:
     """Start an engine in its own session, at the caller's niceness.
 
@@ -216,7 +245,11 @@ def popen_engine(argv, **kwargs) -> subprocess.Popen:
     given to the new group (``/proc/PID/autogroup``; silently skipped where absent).
     ``Popen`` returns after the child's exec, i.e. after its ``setsid``.
     """
-    proc = subprocess.Popen(argv, start_new_session=True, **kwargs)
+    with _LIVE_LOCK:
+        if _STOPPING.is_set():
+            raise KeyboardInterrupt("engines are being stopped")
+        proc = subprocess.Popen(argv, start_new_session=True, **kwargs)
+        _LIVE.add(proc)
     niceness = os.nice(0)
     if niceness > 0:
         try:
@@ -244,3 +277,6 @@ def wait_or_kill(proc: subprocess.Popen, timeout_s: float) -> bool:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
         raise
+    finally:
+        with _LIVE_LOCK:
+            _LIVE.discard(proc)

@@ -197,8 +197,42 @@ class _LostWorkers:
         return None
 
 
+class _WorkerStop(KeyboardInterrupt):
+    """SIGTERM in a local worker process: the driver is stopping (its run is marked interrupted)."""
+
+
+def _on_worker_sigterm(signum, frame):
+    raise _WorkerStop()
+
+
+def _worker_init() -> None:
+    """Local worker processes stop like the driver on SIGTERM: the running engine's group is killed."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _on_worker_sigterm)
+
+
+def _stop_workers(slots) -> None:
+    """SIGTERM to every local worker process (an interrupt of the driver reaches only the driver)."""
+    import signal
+
+    for pool in slots:
+        # ProcessPoolExecutor keeps its processes in ``_processes`` (pid -> Process); there is no
+        # public handle, and without one an interrupted batch would wait for every run to end
+        pids = list((getattr(pool, "_processes", None) or {}).keys()) if pool is not None else []
+        for pid in pids:
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+
+
 def _run_local(todo, run_one, out_dir, workers, retries, on_record, on_retry, threads) -> None:
-    """Local processes: one single-process pool per slot, so a lost worker is attributed exactly."""
+    """Local processes: one single-process pool per slot, so a lost worker is attributed exactly.
+
+    The driver waits with a timeout, so that Ctrl-C and SIGTERM (handled in its main thread only)
+    reach it while runs go on; it then stops the workers, whose engines die with them.
+    """
     ctx = multiprocessing.get_context("spawn")
     lost = _LostWorkers(out_dir, retries, on_record, on_retry)
     slots: list = [None] * workers
@@ -210,11 +244,11 @@ def _run_local(todo, run_one, out_dir, workers, retries, on_record, on_retry, th
             for slot in range(workers):
                 if queue and slot not in busy:
                     if slots[slot] is None:
-                        slots[slot] = ProcessPoolExecutor(max_workers=1, mp_context=ctx)
+                        slots[slot] = ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init)
                     spec, attempt = queue.popleft()
                     fut = slots[slot].submit(execute_run, run_one, spec, str(out_dir / spec.name), attempt, threads)
                     inflight[fut] = (slot, spec, attempt)
-            done, _ = wait(list(inflight), return_when=FIRST_COMPLETED)
+            done, _ = wait(list(inflight), timeout=0.5, return_when=FIRST_COMPLETED)
             for fut in done:
                 slot, spec, attempt = inflight.pop(fut)
                 try:
@@ -225,6 +259,9 @@ def _run_local(todo, run_one, out_dir, workers, retries, on_record, on_retry, th
                     again = lost.next_attempt(spec, attempt, exc)
                     if again is not None:
                         queue.append((spec, again))
+    except KeyboardInterrupt:
+        _stop_workers(slots)
+        raise
     finally:
         for pool in slots:
             if pool is not None:

@@ -14,7 +14,7 @@ from pydantic import Field, field_validator
 from pavedem.config.validation import CaseInputError, StrictModel, SummaryModel, repeated_tags, validate_model
 from pavedem.errors import InputError, OutputUnreadableError
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
-from pavedem.workflows.steps import STEP_TIME_LIMIT_S, yade_step
+from pavedem.workflows.steps import STEP_TIME_LIMIT_S, side_by_side, yade_step
 from pavedem.yade_scripts.reader import job_wall_s, read_csv, read_json
 from pavedem.yade_scripts.runtime.jobs.uniaxial_csr import DEFAULTS as CSR_DEFAULTS
 from pavedem.yade_scripts.runtime.laws.engine import DEFAULT_VISC_EPS
@@ -442,8 +442,6 @@ class CaiCsr:
         Each step is its own single-threaded YADE process with its own seed, so running them
         side by side changes nothing in the results, only the wall time.
         """
-        from concurrent.futures import ThreadPoolExecutor
-
         bars = self.progress and self.workers == 1  # one progress bar at a time
 
         def one(task):
@@ -456,10 +454,7 @@ class CaiCsr:
                 print(f"{name}: done ({wall or 0:.0f} s)", flush=True)
             return self._one(seed, strength, rate, test, read_csr(res.run_dir), wall or 0.0, solid)
 
-        if self.workers == 1:
-            return [one(t) for t in tasks]
-        with ThreadPoolExecutor(max_workers=self.workers) as pool:
-            return list(pool.map(one, tasks))
+        return side_by_side(one, tasks, self.workers)
 
     @staticmethod
     def _one(seed, strength, rate, test, out, wall_s, solid_fraction) -> dict:

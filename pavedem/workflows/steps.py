@@ -12,7 +12,7 @@ from pavedem.yade_scripts.runtime.checkpoint import latest_checkpoint
 from pavedem.yade_scripts.runtime.files import json_dumps
 from pavedem.yade_scripts.writer import JOB_NAME, write_job
 
-__all__ = ["yade_step", "step_finished", "STEP_TIME_LIMIT_S", "execution_option"]
+__all__ = ["yade_step", "step_finished", "STEP_TIME_LIMIT_S", "execution_option", "side_by_side"]
 
 # default time limit of one engine step of a study (the paper presets take up to about an hour a step)
 STEP_TIME_LIMIT_S = 6 * 3600.0
@@ -66,3 +66,36 @@ def yade_step(
             shutil.rmtree(step_dir)
         write_job(step_dir, job, params, seed=seed, checkpoint_interval_s=checkpoint_interval_s, job_path=job_path)
     return run_job(step_dir, timeout_s=timeout_s, progress=progress)
+
+
+def side_by_side(fn, tasks: list, workers: int) -> list:
+    """``[fn(t) for t in tasks]``, ``workers`` tasks at a time in threads; results in the order of ``tasks``.
+
+    Each task runs its own engine processes, so threads suffice. The main thread waits with a
+    timeout, so that Ctrl-C and SIGTERM (which Python handles in the main thread only, and which
+    a blocked wait for a future would hold off until a task ends) stop the work at once: the
+    engines the workers wait on are killed and the interrupt goes on to the caller. A task that
+    fails does not stop the others (their steps finish and a resume skips them); the first
+    failure in task order is raised once all have ended, as ``map`` would.
+    """
+    from concurrent.futures import ALL_COMPLETED, ThreadPoolExecutor, wait
+
+    from pavedem.engines import allow_new_engines, kill_live_engines
+
+    if workers <= 1:
+        return [fn(t) for t in tasks]
+    pool = ThreadPoolExecutor(max_workers=workers)
+    futures = [pool.submit(fn, t) for t in tasks]
+    try:
+        pending = set(futures)
+        while pending:
+            pending = wait(pending, timeout=0.5, return_when=ALL_COMPLETED).not_done
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        kill_live_engines()
+        pool.shutdown(wait=True, cancel_futures=True)
+        allow_new_engines()
+        raise
+    pool.shutdown(wait=True)
+    return [fut.result() for fut in futures]
