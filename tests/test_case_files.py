@@ -30,6 +30,19 @@ def test_default_preset_is_quick_and_overrides_apply():
     assert case.preset == "quick" and case.seed == 7 and case.sensor.modulus_pa == 1.2e9
 
 
+def test_overrides_reach_array_entries_by_kind_or_index_as_calibrate_params_do(capsys):
+    # contacts.pairs.X is an array of tables; --set names an entry as --params does (docs/calibration.md)
+    for entry in ("burgers", "0"):
+        case = load_case(
+            "cai2013-csr", overrides=[f"contacts.pairs.aggregate-aggregate.{entry}.normal_strength_n.mean=80"]
+        )
+        (pair,) = case.contacts.to_job()["pairs"]["aggregate-aggregate"]
+        assert pair["model"]["normal_strength_n"]["mean"] == 80.0
+    code = main(["validate", "cai2013-csr", "--set", "contacts.pairs.aggregate-aggregate.pbond.friction=1"])
+    err = capsys.readouterr().err
+    assert code == 2 and "pbond is not an index or a kind" in err and "entries: burgers" in err
+
+
 def test_sensor_defines_the_channel():
     case = load_case("dfos-4pb", overrides=["sensor.diameter_m=0.008", "sensor.core_height_m=0.03"])
     assert case.specimen.channel.diameter_m == 0.008 and case.specimen.channel.core_height_m == 0.03

@@ -6,6 +6,7 @@ import copy
 import math
 from dataclasses import dataclass
 
+from pavedem.config.loader import array_entry
 from pavedem.errors import InputError
 
 __all__ = ["Parameter", "parse_params", "get_path", "set_path", "apply_params", "to_unit", "from_unit"]
@@ -50,19 +51,12 @@ def _step(node, part: str, path: str):
             raise KeyError(part)
         return node[part]
     if isinstance(node, list):
-        if part.isdigit() and int(part) < len(node):
-            return node[int(part)]
-        hits = [e for e in node if isinstance(e, dict) and e.get("kind") == part]
-        if len(hits) == 1:
-            return hits[0]
-        if len(hits) > 1:
-            raise InputError(
-                "--params",
-                path,
-                f"an unambiguous entry: {len(hits)} entries of kind {part!r}, pick one by index (0..{len(node) - 1})",
-            )
-        kinds = ", ".join(str(e.get("kind", i)) if isinstance(e, dict) else str(i) for i, e in enumerate(node))
-        raise KeyError(f"{part} (entries: {kinds})")
+        try:
+            return array_entry(node, part)
+        except LookupError as exc:
+            if "entries of kind" in str(exc):
+                raise InputError("--params", path, f"an unambiguous entry: {exc}") from None
+            raise KeyError(str(exc)) from None
     raise KeyError(part)
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pavedem.errors import InputError
 
-__all__ = ["builtin_cases", "PRESETS", "case_data", "deep_merge", "parse_override", "to_toml"]
+__all__ = ["builtin_cases", "PRESETS", "case_data", "deep_merge", "parse_override", "to_toml", "array_entry"]
 
 PRESETS = ("quick", "medium", "paper")
 DEFAULT_PRESET = "quick"
@@ -64,6 +64,22 @@ def parse_override(text: str) -> tuple:
     return key.strip().split("."), value
 
 
+def array_entry(entries: list, part: str) -> dict:
+    """The entry of an array of tables named by ``part``: its index, or its ``kind`` when one entry has it.
+
+    Raises LookupError with what the array holds (or that the kind is ambiguous).
+    """
+    if part.isdigit() and int(part) < len(entries):
+        return entries[int(part)]
+    hits = [e for e in entries if isinstance(e, dict) and e.get("kind") == part]
+    if len(hits) == 1:
+        return hits[0]
+    if hits:
+        raise LookupError(f"{len(hits)} entries of kind {part!r}: pick one by index (0..{len(entries) - 1})")
+    kinds = ", ".join(str(e.get("kind", i)) if isinstance(e, dict) else str(i) for i, e in enumerate(entries))
+    raise LookupError(f"{part} is not an index or a kind of the array (entries: {kinds})")
+
+
 def case_data(name_or_path, preset: str | None = None, overrides=None) -> tuple:
     """The raw (unvalidated) case dict and where it came from.
 
@@ -94,9 +110,17 @@ def case_data(name_or_path, preset: str | None = None, overrides=None) -> tuple:
         keys, value = parse_override(item)
         node = data
         for k in keys[:-1]:
-            node = node.setdefault(k, {})
-            if not isinstance(node, dict):
+            if isinstance(node, list):  # an array of tables: an entry by index or kind, as --params takes
+                try:
+                    node = array_entry(node, k)
+                except LookupError as exc:
+                    raise InputError("--set", item, f"a path through tables; {exc}") from None
+            else:
+                node = node.setdefault(k, {})
+            if not isinstance(node, (dict, list)):
                 raise InputError("--set", item, f"a path through tables; {k} is a value")
+        if isinstance(node, list):
+            raise InputError("--set", item, "a value inside an array entry (PATH.ENTRY.KEY=VALUE), not a whole entry")
         node[keys[-1]] = value
     return data, source
 
