@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -61,6 +62,9 @@ class BendingTest(StrictModel):
         _J["damping"], ge=0, lt=1, description="local damping (0.3 settles a held stage fastest here)"
     )
     gravity: bool = _J["gravity"]
+    settle_max_steps: int = Field(
+        _J["settle_max_steps"], ge=0, description="steps of the settle under gravity before the first stage (at most)"
+    )
     timestep_safety: float = Field(_J["timestep_safety"], gt=0, le=1)
     density_scaling: float = Field(_J["density_scaling"], gt=0)
     zone_half_length_m: float | None = Field(
@@ -74,6 +78,10 @@ class BendingTest(StrictModel):
     unbalanced_tolerance: float = Field(_Q["unbalanced_force"], gt=0)
     kinetic_energy_tolerance: float = Field(_Q["kinetic_energy_ratio"], gt=0)
     law_pass_interval: int | None = Field(None, ge=1, description="fixed pass interval k (default adaptive)")
+    readopt: Literal["walls", "all", "none"] = Field(
+        _J["readopt"],
+        description="contacts YADE re-made between law passes get the case's law back: walls (the rollers), all, none",
+    )
 
     @model_validator(mode="after")
     def _spans(self):
@@ -148,12 +156,14 @@ def bending_params(case, test: BendingTest, specimen_npz, sensor: dict | None = 
         },
         "damping": test.damping,
         "gravity": test.gravity,
+        "settle_max_steps": test.settle_max_steps,
         "timestep_safety": test.timestep_safety,
         "density_scaling": test.density_scaling,
         "core": {"z_m": core_z, "radius_m": core_r},
         "zone_half_length_m": test.zone_half_m,
         "profile_window_m": test.profile_window_m,
         "law_pass_interval": test.law_pass_interval,
+        "readopt": test.readopt,
         "sensor": sensor,
     }
 

@@ -49,6 +49,12 @@ DEFAULTS = {
     "damping": 0.3,  # local (non-viscous) damping: 0.3 settles a held stage fastest here
     "gravity": True,
     "settle_max_steps": 4000,
+    # contacts YADE re-makes between two law passes (a ball leaving a roller facet and touching it
+    # again) get its stock physics (here friction 0, kn 5-7e6 N/m); "walls": the pass gives the roller
+    # contacts back the case's wall law (Table 7: kn = ks = 1e8 N/m, friction 0.5), "all" every
+    # contact, "none" leaves them stock. Still "none": with "walls" the tiny test beam's Condition II
+    # fails its reaction balance (LAWS.md, "Two bodies that part and touch again")
+    "readopt": "none",
     "core": {"z_m": 0.02, "radius_m": 0.003},  # reference layer without a sensor (issue 15: the job had 0.006)
     "zone_half_length_m": None,  # pure bending zone mid-span +- this; None: half the loading span
     "profile_window_m": 0.020,  # gauge length of the DEM strain profile
@@ -105,6 +111,7 @@ def _extension(ctx, p):
         np.random.default_rng(ctx.seed),
         clumps=agg,
         k=p.get("law_pass_interval"),
+        readopt=p["readopt"],
     )
     state.register("laws", ext)
     return ext
@@ -307,6 +314,9 @@ def _record(ctx, p, k, loading_ids, support_ids, work_j):
         in_zone = np.abs(x_s - mid) <= h
         row["zone_strain_dfos"] = float(np.mean(eps_s[in_zone]))
         row["exchange_balance_max_rel"] = float(sensor.coupling.max_balance_rel)
+        # the sensor carries no external load: in equilibrium the balls' forces on its surface sum to
+        # zero, and what they do not is the sensor's inertia (the supports do not see it)
+        row["sensor_net_force_z_n"] = float(sum(O.forces.f(i)[2] for i in sensor.exchange.body_ids))
         ctx.store.setdefault("dfos_profiles", []).append(eps_s.tolist())
         ctx.store["dfos_x_m"] = (x_s - mid).tolist()
     ctx.store.setdefault("stages", []).append(row)
