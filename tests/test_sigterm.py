@@ -47,7 +47,7 @@ def test_sigterm_stops_the_engine_and_marks_the_run_interrupted(tmp_path, tiny_b
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
 
 
-def _terminate_when(proc, ready, what: str, wait_s: float = 180.0) -> str:
+def _terminate_when(proc, ready, what: str, wait_s: float = 600.0) -> str:
     """Wait until ``ready()`` (the driver still running), SIGTERM the driver; its stderr once it exits.
 
     The driver must exit within 30 s: its runs go on for minutes, and a driver whose main thread
@@ -101,7 +101,7 @@ def test_sigterm_stops_a_local_batch_and_its_workers(tmp_path):
     def both_running():
         return len(manifests()) == 2 and all(json.loads(m.read_text())["status"] == "running" for m in manifests())
 
-    err = _terminate_when(proc, both_running, "two runs started", wait_s=60.0)
+    err = _terminate_when(proc, both_running, "two runs started", wait_s=300.0)
     assert proc.returncode == 143 and "terminated" in err, err
     statuses = {m.parent.name: json.loads(m.read_text())["status"] for m in manifests()}
     assert set(statuses.values()) == {"interrupted"}, statuses

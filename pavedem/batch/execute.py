@@ -70,8 +70,13 @@ def execute_run(run_one: str, spec: RunSpec, run_dir: str, attempt: int = 1, thr
     ``run_one(case_dict, run_dir)`` must return a JSON-ready dict. ``threads``: the YADE
     threads of the run (default the worker's own, :func:`~pavedem.yade_scripts.runner.yade_threads`).
     """
-    with threads_scope(threads, "threads"):  # for the run alone: a remote worker has its own environment
-        return _execute_run(run_one, spec, run_dir, attempt)
+    global _IN_RUN
+    _IN_RUN = True
+    try:
+        with threads_scope(threads, "threads"):  # for the run alone: a remote worker has its own environment
+            return _execute_run(run_one, spec, run_dir, attempt)
+    finally:
+        _IN_RUN = False
 
 
 def _execute_run(run_one: str, spec: RunSpec, run_dir: str, attempt: int) -> dict:
@@ -201,14 +206,25 @@ class _WorkerStop(KeyboardInterrupt):
     """SIGTERM in a local worker process: the driver is stopping (its run is marked interrupted)."""
 
 
+# set while a local worker process runs a case (execute_run): only then does SIGTERM stop it
+_IN_RUN = False
+
+
 def _on_worker_sigterm(signum, frame):
+    import signal
+
+    if not _IN_RUN:  # idle between runs: the pool's shutdown ends the process
+        return
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # once: a second signal must not cut the wind-up
     raise _WorkerStop()
 
 
 def _worker_init() -> None:
-    """Local worker processes stop like the driver on SIGTERM: the running engine's group is killed."""
+    """Local worker processes stop like the driver on SIGTERM while a run goes (its engine's group is
+    killed, the run marked interrupted) and ignore Ctrl-C: the driver gets it and stops them."""
     import signal
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_worker_sigterm)
 
 

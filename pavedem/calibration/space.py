@@ -6,7 +6,7 @@ import copy
 import math
 from dataclasses import dataclass
 
-from pavedem.config.loader import array_entry
+from pavedem.config.loader import AmbiguousEntry, array_entry
 from pavedem.errors import InputError
 
 __all__ = ["Parameter", "parse_params", "get_path", "set_path", "apply_params", "to_unit", "from_unit"]
@@ -53,10 +53,10 @@ def _step(node, part: str, path: str):
     if isinstance(node, list):
         try:
             return array_entry(node, part)
-        except LookupError as exc:
-            if "entries of kind" in str(exc):
-                raise InputError("--params", path, f"an unambiguous entry: {exc}") from None
-            raise KeyError(str(exc)) from None
+        except AmbiguousEntry as exc:
+            raise InputError("--params", path, f"an unambiguous entry: {exc}") from None
+        except LookupError:
+            raise KeyError(part) from None
     raise KeyError(part)
 
 
@@ -69,8 +69,12 @@ def get_path(case: dict, path: str):
             node = _step(node, part, path)
         except KeyError as exc:
             where = ".".join(parts[:i]) or "the case"
-            options = sorted(node) if isinstance(node, dict) else []
-            hint = f"; keys there: {', '.join(options)}" if options and len(options) <= 40 else ""
+            if isinstance(node, list):  # an array of tables: its entries by kind (or index)
+                options = [str(e.get("kind", i)) if isinstance(e, dict) else str(i) for i, e in enumerate(node)]
+            else:
+                options = sorted(node) if isinstance(node, dict) else []
+            what = "entries" if isinstance(node, list) else "keys"
+            hint = f"; {what} there: {', '.join(options)}" if options and len(options) <= 40 else ""
             raise InputError(
                 "--params", path, f"a path of the case ({exc.args[0]!s} is not in {where}{hint})"
             ) from None

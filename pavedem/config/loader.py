@@ -9,7 +9,16 @@ from pathlib import Path
 
 from pavedem.errors import InputError
 
-__all__ = ["builtin_cases", "PRESETS", "case_data", "deep_merge", "parse_override", "to_toml", "array_entry"]
+__all__ = [
+    "builtin_cases",
+    "PRESETS",
+    "case_data",
+    "deep_merge",
+    "parse_override",
+    "to_toml",
+    "array_entry",
+    "AmbiguousEntry",
+]
 
 PRESETS = ("quick", "medium", "paper")
 DEFAULT_PRESET = "quick"
@@ -64,6 +73,10 @@ def parse_override(text: str) -> tuple:
     return key.strip().split("."), value
 
 
+class AmbiguousEntry(LookupError):
+    """Several entries of an array of tables have the kind asked for."""
+
+
 def array_entry(entries: list, part: str) -> dict:
     """The entry of an array of tables named by ``part``: its index, or its ``kind`` when one entry has it.
 
@@ -75,7 +88,7 @@ def array_entry(entries: list, part: str) -> dict:
     if len(hits) == 1:
         return hits[0]
     if hits:
-        raise LookupError(f"{len(hits)} entries of kind {part!r}: pick one by index (0..{len(entries) - 1})")
+        raise AmbiguousEntry(f"{len(hits)} entries of kind {part!r}: pick one by index (0..{len(entries) - 1})")
     kinds = ", ".join(str(e.get("kind", i)) if isinstance(e, dict) else str(i) for i, e in enumerate(entries))
     raise LookupError(f"{part} is not an index or a kind of the array (entries: {kinds})")
 

@@ -85,17 +85,20 @@ def side_by_side(fn, tasks: list, workers: int) -> list:
     if workers <= 1:
         return [fn(t) for t in tasks]
     pool = ThreadPoolExecutor(max_workers=workers)
-    futures = [pool.submit(fn, t) for t in tasks]
+    futures = []
     try:
+        futures += [pool.submit(fn, t) for t in tasks]
         pending = set(futures)
         while pending:
             pending = wait(pending, timeout=0.5, return_when=ALL_COMPLETED).not_done
     except BaseException:
-        for fut in futures:
-            fut.cancel()
-        kill_live_engines()
-        pool.shutdown(wait=True, cancel_futures=True)
-        allow_new_engines()
+        try:
+            for fut in futures:
+                fut.cancel()
+            kill_live_engines()
+            pool.shutdown(wait=True, cancel_futures=True)
+        finally:  # a second interrupt while winding up must not leave new engines refused
+            allow_new_engines()
         raise
     pool.shutdown(wait=True)
     return [fut.result() for fut in futures]
