@@ -49,10 +49,13 @@ class SensorConfig(StrictModel):
     exchange_every_steps: int = Field(
         3, ge=1, le=100, description="DEM steps between DEM-FDM exchanges (the FDM sub-cycles over the interval)"
     )
+    # False since 2026-12-22: a mass-scaled sensor had not come to rest when a stage's hold ended (the
+    # balls' forces on its surface summed to up to 20 % of the load on the tiny test beam, 3 % on the
+    # quick one); sub-cycled at its own mass it had (below 0.1 %), at no measured extra cost (LAWS.md)
     mass_scaling: bool = Field(
-        True,
-        description="scale the sensor's masses so one FDM step spans an exchange "
-        "(quasi-static runs only; statics unchanged)",
+        False,
+        description="scale the sensor's masses so one FDM step spans an exchange instead of sub-cycling "
+        "(quasi-static runs only; statics unchanged, but the sensor settles later than the beam)",
     )
     ofdr: OfdrConfig = OfdrConfig()
 

@@ -52,9 +52,9 @@ DEFAULTS = {
     # contacts YADE re-makes between two law passes (a ball leaving a roller facet and touching it
     # again) get its stock physics (here friction 0, kn 5-7e6 N/m); "walls": the pass gives the roller
     # contacts back the case's wall law (Table 7: kn = ks = 1e8 N/m, friction 0.5), "all" every
-    # contact, "none" leaves them stock. Still "none": with "walls" the tiny test beam's Condition II
-    # fails its reaction balance (LAWS.md, "Two bodies that part and touch again")
-    "readopt": "none",
+    # contact, "none" leaves them stock (the default until 2026-12-22; LAWS.md, "Two bodies that part
+    # and touch again")
+    "readopt": "walls",
     "core": {"z_m": 0.02, "radius_m": 0.003},  # reference layer without a sensor (issue 15: the job had 0.006)
     "zone_half_length_m": None,  # pure bending zone mid-span +- this; None: half the loading span
     "profile_window_m": 0.020,  # gauge length of the DEM strain profile
