@@ -51,7 +51,8 @@ class SensorConfig(StrictModel):
     )
     # False since 2026-12-22: a mass-scaled sensor had not come to rest when a stage's hold ended (the
     # balls' forces on its surface summed to up to 20 % of the load on the tiny test beam, 3 % on the
-    # quick one); sub-cycled at its own mass it had (below 0.1 %), at no measured extra cost (LAWS.md)
+    # quick one); sub-cycled at its own mass it had (below 1 N of 520-2,040 N on the quick beam, 0.3-1.1 % of
+    # the load on the tiny one), at no measured extra cost (LAWS.md)
     mass_scaling: bool = Field(
         False,
         description="scale the sensor's masses so one FDM step spans an exchange instead of sub-cycling "
