@@ -123,6 +123,7 @@ def resume(path, progress: bool = True, force: bool = False, threads: int | None
 
     from pavedem.cli.options import threads_in_force
     from pavedem.errors import InputError
+    from pavedem.runs.rundir import input_hash
     from pavedem.workflows import get_workflow
 
     out = load_run(path)
@@ -141,7 +142,17 @@ def resume(path, progress: bool = True, force: bool = False, threads: int | None
         done = json.loads(summary.read_text()) if summary.exists() else {}
         return dict(done, run_dir=str(out.path), already_finished=True)
     make = get_workflow(manifest["kind"])  # exit 2 naming the kinds when unknown
-    out.inputs()  # exit 2 when missing or unreadable, before anything runs
+    inputs = out.inputs()  # exit 2 when missing or unreadable, before anything runs
+    stored = manifest.get("input_hash")
+    if isinstance(stored, str) and input_hash(inputs) != stored:
+        # an edited (or emptied) inputs.json would make another run under this one's name, or fail
+        # half-way on a missing key after the manifest was rewritten: refuse before touching anything
+        raise InputError(
+            str(out.path / "inputs.json"),
+            "edited",
+            f"the inputs the run was made with (the manifest's input_hash {stored[:12]}...); "
+            "start a new run for new inputs",
+        )
     args = SimpleNamespace(threads=threads)
     with threads_in_force(args):
         if threads is None and manifest.get("yade_threads") is not None:  # the run's own thread count

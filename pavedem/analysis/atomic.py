@@ -33,7 +33,11 @@ class atomic_writer:
 
     def __exit__(self, exc_type, exc, tb) -> bool:
         if exc_type is None:
-            os.replace(self.tmp, self.path)
+            try:
+                os.replace(self.tmp, self.path)
+            except BaseException:  # e.g. ``path`` is a directory: leave no temporary file behind
+                self.tmp.unlink(missing_ok=True)
+                raise
         else:
             self.tmp.unlink(missing_ok=True)
         return False

@@ -266,11 +266,19 @@ def shift_to_strain(
         raise InputError("correction_factor", correction_factor, "a finite number > 0")
     names = [str(c) for c in df.columns]
     if columns is None:
-        columns = [c for c in names if c.lower().endswith("_ghz")] or names[1:]
+        columns = [c for c in names[1:] if c.lower().endswith("_ghz")] or names[1:]
     missing = [c for c in columns if c not in names]
     if missing or not columns:
         raise InputError("shift columns", missing or columns, f"columns of the table: {', '.join(names)}")
+    if names[0] in columns:
+        raise InputError("shift columns", names[0], f"shift columns, not the position column (the first): {names[1:]}")
     num = _read_numeric(df[columns], "shift")
+    bad = ~np.isfinite(num.to_numpy(dtype=float))  # empty cells and infinities (text is refused above)
+    if bad.any():
+        row, k = (int(v[0]) for v in np.nonzero(bad))
+        cell = df[columns[k]].iloc[row]
+        cell = "" if pd.isna(cell) else cell if isinstance(cell, str) else float(cell)
+        raise InputError(f"shift column {columns[k]}", cell, f"a finite number (row {row + 1})")
     out = df.copy()
     for c in columns:
         base = c[:-4] if c.lower().endswith("_ghz") else c

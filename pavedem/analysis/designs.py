@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import collections
 import csv
 import itertools
+import math
 import re
 from dataclasses import dataclass, field
 from importlib import resources
@@ -16,6 +18,7 @@ from pavedem.errors import InputError
 __all__ = [
     "ARRAYS",
     "BUILTIN_RUN_LISTS",
+    "MAX_FULL_FACTORIAL_RUNS",
     "Design",
     "rao_hamming",
     "orthogonal_array",
@@ -46,6 +49,11 @@ ARRAYS = {
 BUILTIN_RUN_LISTS = {
     "dfos-table9": ("dfos_table9.csv", ("modulus_pa", "width_m", "height_m")),
 }
+
+# A full factorial of more runs is refused: 2^20 runs already take 1.5 GB and 12 s to build.
+MAX_FULL_FACTORIAL_RUNS = 100_000
+
+_LEVEL_TYPES = (int, float, str, bool)
 
 
 def rao_hamming(q: int, k: int) -> np.ndarray:
@@ -96,16 +104,21 @@ def orthogonal_array(name: str) -> np.ndarray:
     return rao_hamming(*ARRAYS[name])
 
 
+def _array_matches(name) -> list:
+    """The arrays a name may mean: its exact full name, else every array whose short name it is."""
+    compact = str(name).replace(" ", "").upper()
+    exact = [full for full in ARRAYS if compact == full.upper()]
+    return exact or [full for full in ARRAYS if full.upper().startswith(compact + "(")]
+
+
 def resolve_array_name(name: str, n_levels: int | None = None) -> str:
     """Full array name from a short one: "L16" with 4-level factors -> "L16(4^5)".
 
     Raises InputError when the name is unknown or ambiguous without ``n_levels``.
     """
-    compact = name.replace(" ", "").upper()
-    for full in ARRAYS:
-        if compact == full.upper():
-            return full
-    matches = [full for full in ARRAYS if full.upper().startswith(compact + "(")]
+    matches = _array_matches(name)
+    if len(matches) == 1 and matches[0].upper() == str(name).replace(" ", "").upper():
+        return matches[0]
     if n_levels is not None:
         matches = [m for m in matches if ARRAYS[m][0] == n_levels]
     if len(matches) == 1:
@@ -175,11 +188,16 @@ def _run_names(n: int) -> tuple:
     return tuple(f"run{i + 1:0{width}d}" for i in range(n))
 
 
-def _check_factors(factors: dict) -> dict:
+def _check_factors(factors: dict, field: str = "factors") -> dict:
+    """Factor name -> tuple of levels; ``field`` names the factors in errors (a plan's design.factors)."""
+    if not isinstance(factors, dict):
+        raise InputError(field, factors, "a table of factor name -> list of levels, e.g. {a = [1.0, 2.0]}")
     if not factors:
-        raise InputError("factors", factors, "at least one factor NAME=LEVEL1,LEVEL2,...")
+        raise InputError(field, factors, "at least one factor NAME=LEVEL1,LEVEL2,...")
     out = {}
     for name, levels in factors.items():
+        if not isinstance(levels, (list, tuple)) or not all(isinstance(v, _LEVEL_TYPES) for v in levels):
+            raise InputError(f"{field}.{name}", levels, "a list of levels (numbers or strings), e.g. [1.0, 2.0]")
         levels = tuple(levels)
         if not re.fullmatch(r"[A-Za-z_][\w.]*", str(name)):
             raise InputError("factor name", name, "a letter or _ then letters, digits, _ or . (a dotted case key)")
@@ -191,7 +209,7 @@ def _check_factors(factors: dict) -> dict:
     return out
 
 
-def orthogonal_design(array: str, factors: dict, columns: list[int] | None = None) -> Design:
+def orthogonal_design(array: str, factors: dict, columns: list[int] | None = None, field: str = "factors") -> Design:
     """Assign factors to columns of a standard array and map levels to values.
 
     Parameters
@@ -203,8 +221,12 @@ def orthogonal_design(array: str, factors: dict, columns: list[int] | None = Non
     columns : list of int, optional
         1-based array column of each factor, in the order of ``factors`` (default 1, 2, ...).
         Choose columns by the array's interaction table when interactions matter.
+    field : str
+        Name of ``factors`` in error messages.
     """
-    factors = _check_factors(factors)
+    if not _array_matches(array):  # an unknown array first: its factors cannot be judged
+        raise InputError("array", array, f"a known orthogonal array: one of {', '.join(ARRAYS)}")
+    factors = _check_factors(factors, field)
     counts = {len(v) for v in factors.values()}
     name = resolve_array_name(array, counts.pop() if len(counts) == 1 else None)
     q, _ = ARRAYS[name]
@@ -215,6 +237,8 @@ def orthogonal_design(array: str, factors: dict, columns: list[int] | None = Non
     n_cols = matrix.shape[1]
     if columns is None:
         columns = list(range(1, len(factors) + 1))
+    if not isinstance(columns, (list, tuple)):
+        raise InputError("columns", columns, f"a list of {len(factors)} column numbers in 1..{n_cols}")
     columns = list(columns)
     if len(factors) > n_cols:
         raise InputError("factors", list(factors), f"at most {n_cols} factors for {name}")
@@ -228,9 +252,23 @@ def orthogonal_design(array: str, factors: dict, columns: list[int] | None = Non
     return Design(name, factors, runs, _run_names(len(runs)), tuple(columns))
 
 
-def full_factorial(factors: dict) -> Design:
-    """Every combination of the factors' levels (first factor varying slowest)."""
-    factors = _check_factors(factors)
+def full_factorial(factors: dict, field: str = "factors") -> Design:
+    """Every combination of the factors' levels (first factor varying slowest).
+
+    At most :data:`MAX_FULL_FACTORIAL_RUNS` runs (the product of the level counts, checked
+    before any run is built); ``field`` names the factors in error messages.
+    """
+    factors = _check_factors(factors, field)
+    n_runs = math.prod(len(levels) for levels in factors.values())
+    if n_runs > MAX_FULL_FACTORIAL_RUNS:
+        tally = collections.Counter(len(levels) for levels in factors.values())
+        counts = " x ".join(f"{q}^{n}" if n > 1 else str(q) for q, n in tally.items())
+        raise InputError(
+            field,
+            list(factors),
+            f"at most {MAX_FULL_FACTORIAL_RUNS:,} runs in a full factorial ({counts} levels give {n_runs:,}); "
+            "use fewer factors or levels, or an orthogonal array (e.g. L16)",
+        )
     runs = tuple(dict(zip(factors, combo)) for combo in itertools.product(*factors.values()))
     return Design("full factorial", factors, runs, _run_names(len(runs)))
 
@@ -284,17 +322,31 @@ def parse_factor_spec(spec: str) -> tuple[str, list]:
 
 
 def make_design(
-    kind: str, factors: dict | None = None, columns: list[int] | None = None, runs: list[dict] | None = None
+    kind: str,
+    factors: dict | None = None,
+    columns: list[int] | None = None,
+    runs: list[dict] | None = None,
+    field: str = "factors",
 ) -> Design:
-    """One entry point: an array name, ``full``, ``list`` (with ``runs``) or a built-in run list."""
+    """One entry point: an array name, ``full``, ``list`` (with ``runs``) or a built-in run list.
+
+    ``field`` names the factors in error messages (``design.factors`` for a batch plan).
+    """
+    if not isinstance(kind, str) or (kind not in (*BUILTIN_RUN_LISTS, "full", "list") and not _array_matches(kind)):
+        raise InputError(
+            "design",
+            kind,
+            f"an orthogonal array ({', '.join(ARRAYS)}; short names like L16 resolve by level count), "
+            f"full, list or a built-in run list ({', '.join(BUILTIN_RUN_LISTS)})",
+        )
     if kind in BUILTIN_RUN_LISTS:
         if factors:
-            raise InputError("factors", list(factors), f"none: {kind} fixes its own factors and levels")
+            raise InputError(field, factors, f"none: {kind} fixes its own factors and levels")
         return builtin_design(kind)
     if kind == "full":
-        return full_factorial(factors or {})
+        return full_factorial({} if factors is None else factors, field)
     if kind == "list":
         return run_list(runs or [])
     if columns is not None and not factors:
         raise InputError("columns", columns, "factors to assign them to")
-    return orthogonal_design(kind, factors or {}, columns)
+    return orthogonal_design(kind, {} if factors is None else factors, columns, field)

@@ -119,12 +119,11 @@ def specimen_geometry_factor(bodies_npz, phase: int | None = 2, detection_factor
     """
     from scipy.spatial import cKDTree
 
-    try:
-        data = np.load(bodies_npz)
-        pos, radius = np.asarray(data["pos_m"], float), np.asarray(data["radius_m"], float)
-        phases = np.asarray(data["phase"]) if "phase" in data else np.full(len(radius), phase)
-    except (OSError, KeyError, ValueError) as exc:
-        raise InputError("--specimen", str(bodies_npz), f"a bodies.npz with pos_m, radius_m, phase ({exc})") from exc
+    from pavedem.specimen.bodies_file import read_bodies_file
+
+    bodies = read_bodies_file(bodies_npz, "--specimen")
+    pos, radius = bodies["pos_m"], bodies["radius_m"]
+    phases = bodies["columns"].get("phase", np.full(len(radius), phase))
     pairs = cKDTree(pos).query_pairs(detection_factor * 2 * float(radius.max()), output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
     keep = np.linalg.norm(pos[i] - pos[j], axis=1) <= detection_factor * (radius[i] + radius[j])
@@ -273,19 +272,24 @@ def _lines_from_table(df: pd.DataFrame, source: str) -> dict:
         raise InputError(
             "--lines", source, "a CSV with columns " + ", ".join(need) + f" (missing {', '.join(missing)})"
         )
-    lines = {}
-    for _, row in df.iterrows():
+    lines, rows = {}, {}
+    for k, (_, row) in enumerate(df.iterrows(), start=1):
         q = str(row["quantity"])
         if q not in LINE_QUANTITIES:
             raise InputError("--lines quantity", q, "one of " + ", ".join(LINE_QUANTITIES))
+        if q in lines:
+            raise InputError(f"--lines {q}", source, f"one line per quantity (rows {rows[q]} and {k} of {source})")
         try:
             nums = [float(row[c]) for c in need[2:]]
         except (TypeError, ValueError) as exc:
             raise InputError(f"--lines {q}", source, "numeric slope, intercept, x_min, x_max") from exc
         slope, _, x_min, x_max = nums
-        if not all(math.isfinite(v) for v in nums) or slope == 0 or x_min >= x_max:
-            raise InputError(f"--lines {q}", nums, "finite numbers, a non-zero slope and x_min < x_max")
-        lines[q] = CalibrationLine(q, str(row["parameter"]), *nums)
+        # each calibrated quantity rises with its parameter (moduli with the moduli, Poisson with kn/ks)
+        if not all(math.isfinite(v) for v in nums) or slope <= 0 or x_min >= x_max:
+            raise InputError(
+                f"--lines {q}", nums, f"finite numbers, a positive slope and x_min < x_max (row {k} of {source})"
+            )
+        lines[q], rows[q] = CalibrationLine(q, str(row["parameter"]), *nums), k
     absent = [q for q in LINE_QUANTITIES if q not in lines]
     if absent:
         raise InputError(

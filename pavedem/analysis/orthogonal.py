@@ -114,6 +114,11 @@ def check_table(df: pd.DataFrame, response: str, factors: list[str] | None = Non
     bad = df[response][y.isna()]
     if len(bad):
         raise InputError("response", response, f"numbers in every row (row {bad.index[0] + 1} holds {bad.iloc[0]!r})")
+    bad = df[response][~np.isfinite(y)]  # inf or -inf: no sum of squares is defined
+    if len(bad):
+        raise InputError(
+            "response", response, f"finite numbers in every row (row {bad.index[0] + 1} holds {float(bad.iloc[0])!r})"
+        )
     if factors is None:
         factors = default_factors(df, response)[0]
     factors = list(factors)

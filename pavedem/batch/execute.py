@@ -7,7 +7,6 @@ import copy
 import json
 import multiprocessing
 import os
-import shutil
 import socket
 import sys
 import time
@@ -22,14 +21,14 @@ from pavedem import __version__
 from pavedem.analysis.atomic import atomic_write_json, json_dumps
 from pavedem.batch.cluster import BATCH_DASK_CONFIG, ClusterSpec, job_queue_client
 from pavedem.batch.plan import RunSpec, resolve_callable
+from pavedem.batch.resume import SUMMARY_NAME, finished_summary, read_manifest, set_aside
 from pavedem.errors import InputError, SetupError
-from pavedem.runs.rundir import MANIFEST, RunDir
+from pavedem.runs.rundir import RunDir
 from pavedem.yade_scripts.runner import check_threads, threads_scope, yade_threads
 
 __all__ = ["BatchReport", "execute_run", "run_batch", "finished_summary", "log_tail"]
 
 LOG_NAME = "run.log"
-SUMMARY_NAME = "summary.json"
 
 
 def _utc() -> str:
@@ -42,19 +41,6 @@ def log_tail(run_dir, n_lines: int = 20) -> str:
     if not path.is_file():
         return ""
     return "\n".join(path.read_text(errors="replace").splitlines()[-n_lines:])
-
-
-def finished_summary(run_dir, input_hash: str) -> dict | None:
-    """The summary of a finished run with this input hash, or None when it must (re)run."""
-    run_dir = Path(run_dir)
-    try:
-        manifest = json.loads((run_dir / MANIFEST).read_text())
-        summary = json.loads((run_dir / SUMMARY_NAME).read_text())
-    except (OSError, ValueError):
-        return None
-    if manifest.get("status") == "finished" and manifest.get("input_hash") == input_hash:
-        return summary
-    return None
 
 
 # the job a run's worker is in, under a job-queue system (recorded in the run's manifest)
@@ -188,10 +174,7 @@ class _LostWorkers:
     def next_attempt(self, spec: RunSpec, attempt: int, exc: BaseException) -> int | None:
         """The attempt number to resubmit with, or None after recording the failure."""
         run_dir = self.out_dir / spec.name
-        try:
-            started = json.loads((run_dir / MANIFEST).read_text()).get("attempt") == attempt
-        except (OSError, ValueError):
-            started = False
+        started = (read_manifest(run_dir) or {}).get("attempt") == attempt
         if not started and self.requeues.get(spec.name, 0) < self.max_requeues:
             self.requeues[spec.name] = self.requeues.get(spec.name, 0) + 1
             return attempt
@@ -379,20 +362,6 @@ def _run_dask(
             fut.release()
 
 
-def _set_aside(run_dir: Path) -> None:
-    """Move a run directory of other inputs out of the way (never delete a user's results)."""
-    try:
-        old = json.loads((run_dir / MANIFEST).read_text())
-    except (OSError, ValueError):
-        return
-    if isinstance(old, dict) and old.get("status") == "finished":
-        stem = f"{run_dir.name}.old-{str(old.get('input_hash', 'x'))[:8]}"
-        target, n = run_dir.with_name(stem), 1
-        while target.exists():
-            target, n = run_dir.with_name(f"{stem}-{n}"), n + 1
-        shutil.move(str(run_dir), str(target))
-
-
 def run_batch(
     runs: list[RunSpec],
     run_one: str,
@@ -475,7 +444,7 @@ def run_batch(
                 }
             )
         else:
-            _set_aside(out_dir / spec.name)
+            set_aside(out_dir / spec.name)  # other inputs, or a manifest that cannot be read: rerun
             todo.append(spec)
     bar = _progress_bar(len(runs), len(runs) - len(todo), name, progress)
 

@@ -74,7 +74,8 @@ def set_key(case: dict, key: str, value, must_exist: bool = True) -> None:
     Raises InputError when ``must_exist`` and the key is not already in the case (an
     unknown factor is refused before anything runs).
     """
-    parent, last = _get_parent(case, key, create=not must_exist)
+    well_formed = isinstance(key, str) and all(key.split("."))
+    parent, last = _get_parent(case, key, create=not must_exist) if well_formed else (None, "")
     if parent is None or (must_exist and last not in parent):
         raise InputError("factor", key, "a key of the base case (dotted for nested tables, e.g. sensor.modulus_pa)")
     parent[last] = value
@@ -119,16 +120,25 @@ def expand_runs(
         Design factor name -> case key, when they differ (e.g. ``modulus_pa`` ->
         ``sensor.modulus_pa`` for the built-in ``dfos-table9`` run list).
     """
-    keys = keys or {}
+    keys = {} if keys is None else keys
+    if not isinstance(keys, dict) or not all(isinstance(v, str) and v for v in keys.values()):
+        raise InputError(
+            "design.keys", keys, 'a table of design factor -> case key, e.g. {modulus_pa = "sensor.modulus_pa"}'
+        )
     unknown = [k for k in keys if k not in design.factors]
     if unknown:
         raise InputError("design.keys", unknown, f"factors of the design: {', '.join(design.factors)}")
     if seeds is not None:
-        if not seeds or len(set(seeds)) != len(seeds) or not all(isinstance(s, int) and s >= 0 for s in seeds):
-            raise InputError("seeds", seeds, "distinct integers >= 0")
+        if (
+            not isinstance(seeds, (list, tuple))
+            or not seeds
+            or not all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds)
+            or len(set(seeds)) != len(seeds)
+        ):
+            raise InputError("seeds", seeds, "a list of distinct integers >= 0, e.g. seeds = [1, 2, 3]")
     runs = []
     for run_name, values in zip(design.run_names, design.runs):
-        if not _NAME.fullmatch(run_name):
+        if not isinstance(run_name, str) or not _NAME.fullmatch(run_name):
             raise InputError("run name", run_name, "letters, digits, _ . + - (a directory name)")
         for seed in seeds if seeds is not None else [None]:
             case = copy.deepcopy(base)
@@ -159,12 +169,42 @@ def _dotted(table: dict, prefix: str = "") -> dict:
     return flat
 
 
+def _read_toml(path: Path, field: str) -> dict:
+    """A TOML file as a dict; InputError naming ``field`` when it is missing or not valid UTF-8 TOML."""
+    if not path.is_file():
+        raise InputError(field, str(path), "an existing TOML file")
+    try:
+        return tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(field, str(path), f"a readable, valid TOML file ({exc})") from exc
+
+
+def _string(batch: dict, key: str, expected: str, pattern: re.Pattern | None = None):
+    """``batch[key]`` when it is a non-empty string (matching ``pattern``), else InputError."""
+    value = batch.get(key)
+    if not isinstance(value, str) or not value.strip() or (pattern is not None and not pattern.fullmatch(value)):
+        raise InputError(f"batch.{key}", value, expected)
+    return value
+
+
+def _design_runs(runs) -> tuple[list, list | None]:
+    """The ``[[design.runs]]`` tables as (factor values, names or None)."""
+    if not isinstance(runs, list) or not runs or not all(isinstance(r, dict) for r in runs):
+        raise InputError("design.runs", runs, "a list of [[design.runs]] tables (name and factor values)")
+    names = [r.get("name") for r in runs]
+    values = [_dotted({k: v for k, v in r.items() if k != "name"}) for r in runs]
+    return values, (names if all(names) else None)
+
+
 def plan_from_dict(doc: dict, root: Path | None = None) -> Plan:
     """A plan from its TOML document (see :func:`load_plan`); paths relative to ``root``."""
     root = Path(root or ".")
     unknown = sorted(set(doc) - {"batch", "base", "design", "cluster"})
     if unknown:
         raise InputError("plan tables", unknown, "only [batch], [base], [design] and [cluster]")
+    for table in ("batch", "base", "design"):
+        if table in doc and not isinstance(doc[table], dict):
+            raise InputError(table, doc[table], f"a [{table}] table")
     cluster = None
     if "cluster" in doc:
         table = dict(doc["cluster"]) if isinstance(doc["cluster"], dict) else {}
@@ -176,14 +216,21 @@ def plan_from_dict(doc: dict, root: Path | None = None) -> Plan:
     for required in ("name", "run_one"):
         if required not in batch:
             raise InputError(f"batch.{required}", None, "a value in the [batch] table")
+    # the name is a directory under runs/batch/: one path component, never "." or ".."
+    name = _string(
+        batch, "name", "a directory name: letters, digits, _ . + - from a letter or digit (no /, not . or ..)", _NAME
+    )
     resolve_callable(batch["run_one"])
+    out_dir = root / (
+        _string(batch, "out_dir", "a directory path (a non-empty string)")
+        if "out_dir" in batch
+        else f"runs/batch/{name}"
+    )
+    seed_key = _string(batch, "seed_key", "a (dotted) case key, e.g. seed") if "seed_key" in batch else "seed"
     if "base_case" in batch:
         if "base" in doc:
             raise InputError("base", "both [base] and batch.base_case", "one of them")
-        base_path = root / batch["base_case"]
-        if not base_path.is_file():
-            raise InputError("batch.base_case", str(base_path), "an existing TOML file")
-        base = tomllib.loads(base_path.read_text())
+        base = _read_toml(root / _string(batch, "base_case", "a path to a TOML file"), "batch.base_case")
     else:
         base = doc.get("base", {})
     if "seeds" in batch and "n_seeds" in batch:
@@ -191,13 +238,13 @@ def plan_from_dict(doc: dict, root: Path | None = None) -> Plan:
     seeds = batch.get("seeds")
     if "n_seeds" in batch:
         n = batch["n_seeds"]
-        if not isinstance(n, int) or n < 1:
+        if not isinstance(n, int) or isinstance(n, bool) or n < 1:
             raise InputError("batch.n_seeds", n, "an integer >= 1")
         seeds = list(range(1, n + 1))
     design_doc = dict(doc.get("design", {}))
     kind = design_doc.pop("kind", None)
-    if kind is None:
-        raise InputError("design.kind", None, "an array name (e.g. L16), full, list or a built-in run list")
+    if not isinstance(kind, str):
+        raise InputError("design.kind", kind, "an array name (e.g. L16), full, list or a built-in run list")
     factors = design_doc.pop("factors", None)
     factors = _dotted(factors) if isinstance(factors, dict) else factors
     columns = design_doc.pop("columns", None)
@@ -206,16 +253,11 @@ def plan_from_dict(doc: dict, root: Path | None = None) -> Plan:
     if design_doc:
         raise InputError("design keys", sorted(design_doc), "kind, factors, columns, keys, runs")
     if kind == "list":
-        if not runs:
-            raise InputError("design.runs", runs, "a list of [[design.runs]] tables")
-        names = [r.get("name") for r in runs]
-        values = [_dotted({k: v for k, v in r.items() if k != "name"}) for r in runs]
-        design = run_list(values, names if all(names) else None)
+        design = run_list(*_design_runs(runs))
     else:
-        design = make_design(kind, factors, columns)
-    out_dir = root / batch.get("out_dir", f"runs/batch/{batch['name']}")
-    specs = expand_runs(base, design, batch["run_one"], seeds, batch.get("seed_key", "seed"), keys)
-    return Plan(batch["name"], batch["run_one"], out_dir, specs, design, cluster)
+        design = make_design(kind, factors, columns, field="design.factors")
+    specs = expand_runs(base, design, batch["run_one"], seeds, seed_key, keys)
+    return Plan(name, batch["run_one"], out_dir, specs, design, cluster)
 
 
 def load_plan(path) -> Plan:
@@ -232,10 +274,4 @@ def load_plan(path) -> Plan:
     how the batch runs, not what it computes (not part of any input hash).
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError("PLAN", str(path), "an existing TOML file")
-    try:
-        doc = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise InputError("PLAN", str(path), f"valid TOML ({exc})") from exc
-    return plan_from_dict(doc, path.parent)
+    return plan_from_dict(_read_toml(path, "PLAN"), path.parent)

@@ -86,17 +86,57 @@ def _main(argv: list[str] | None) -> int:
         with threads_in_force(args):
             code = args.func(args)
     except PavedemError as exc:
-        print(f"pavedem: {exc}", file=sys.stderr)
-        return exc.exit_code
+        return _fail(args, str(exc), exc.exit_code, exc)
     except SystemExit as exc:  # `pavedem run CASE ...`: the case's study parses its options late
         return int(exc.code or 0)
     except KeyboardInterrupt as exc:  # the running engine's process group is killed on the way out
-        print("pavedem: terminated" if isinstance(exc, Terminated) else "pavedem: interrupted", file=sys.stderr)
-        return 143 if isinstance(exc, Terminated) else 130
+        if isinstance(exc, Terminated):
+            return _fail(args, "terminated", 143)
+        return _fail(args, "interrupted", 130)
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
+    except (IsADirectoryError, NotADirectoryError, FileExistsError, PermissionError) as exc:
+        # a path the user gave cannot be written or read as asked (``--out`` an existing directory
+        # or under a regular file, ``--root`` a file): bad input, exit 2; the atomic writers leave
+        # no temporary file and nothing else was written before the failing one
+        return _fail(args, _path_message(exc), 2)
     return int(code or 0)
+
+
+def _fail(args, message: str, code: int, exc: Exception | None = None) -> int:
+    """Say why on stderr; under ``--json`` also put one JSON document on stdout, so that a script
+    reading stdout gets ``{"ok": false, "exit_code": ..., "error": ...}`` instead of nothing."""
+    print(f"pavedem: {message}", file=sys.stderr)
+    if getattr(args, "json", False):
+        from pavedem.yade_scripts.runtime.files import json_dumps
+
+        doc = {"ok": False, "exit_code": code, "error": message}
+        for name in ("field", "value", "expected", "run_dir", "returncode"):
+            if exc is not None and getattr(exc, name, None) is not None:
+                value = getattr(exc, name)
+                doc[name] = value if isinstance(value, (int, float, str, bool)) else str(value)
+        problems = getattr(exc, "problems", None)  # a case file's invalid fields, every one
+        if problems:
+            doc["problems"] = [{"field": f, "value": str(v), "expected": e} for f, v, e in problems]
+        try:
+            print(json_dumps(doc), flush=True)
+        except BrokenPipeError:
+            pass
+    return code
+
+
+def _path_message(exc: OSError) -> str:
+    kinds = (
+        (IsADirectoryError, "is a directory (expected a file path)"),
+        (NotADirectoryError, "lies under a file, not a directory"),
+        (FileExistsError, "exists and is not a directory"),
+        (PermissionError, "cannot be written or read here"),
+    )
+    what = next(text for kind, text in kinds if isinstance(exc, kind))
+    # os.replace(tmp, path) names the temporary file first and the user's path second
+    path = exc.filename2 or exc.filename or "a path"
+    return f"{path}: {what} ({exc.strerror})"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -91,9 +91,9 @@ def _analyze(args) -> int:
         df = builtin_table(filename)
         response = args.response or default_response
     else:
+        df = read_table(args.file)  # a missing or unreadable file first: it is the first thing named
         if not args.response:
             raise InputError("--response", None, "the column holding the result of each run")
-        df = read_table(args.file)
         response = args.response
     factors = [f.strip() for f in args.factors.split(",")] if args.factors else None
     if factors is None and args.file is not None:

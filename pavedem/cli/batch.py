@@ -2,23 +2,25 @@
 
 from __future__ import annotations
 
-import re
 import sys
 
 from pavedem.cli.options import add_job_queue_arguments, add_threads_argument, cluster_from_args
+from pavedem.cli.study_options import check_scheduler
 from pavedem.errors import InputError
 
 __all__ = ["register"]
-
-_ADDRESS = re.compile(r"(tcp|tls|ws|wss|inproc)://[^\s/]+(:\d+)?/?")
 
 
 def _batch(args) -> int:
     from pavedem.batch.execute import run_batch
     from pavedem.batch.plan import load_plan
 
-    if args.scheduler and not _ADDRESS.fullmatch(args.scheduler):
-        raise InputError("--scheduler", args.scheduler, "a Dask scheduler address such as tcp://HOST:8786")
+    # the counts are checked before anything is printed, a dry run or not
+    if args.workers < 1:
+        raise InputError("--workers", args.workers, "an integer >= 1")
+    if args.local_cluster is not None and args.local_cluster < 1:
+        raise InputError("--local-cluster", args.local_cluster, "an integer >= 1")
+    check_scheduler(args.scheduler)
     plan = load_plan(args.plan)
     cluster = cluster_from_args(args, plan.cluster)
     if cluster is not None and (args.scheduler or args.local_cluster):

@@ -48,7 +48,9 @@ def register(sub) -> None:
         f"with overlay plots. Scenes: {', '.join(SCENES)}. Scenes that need bonds "
         "or Burgers contacts are refused: LIGGGHTS lacks that physics.",
     )
-    p.add_argument("scene", nargs="+", metavar="SCENE|all", help=f"one or more of {', '.join(SCENES)}, or all")
+    p.add_argument(
+        "scene", nargs="+", metavar="SCENE|all", help=f"one or more of {', '.join(SCENES)} (each once), or all"
+    )
     p.add_argument("--out", default="runs/compare", help="output directory (default runs/compare)")
     p.add_argument(
         "--size",
@@ -57,14 +59,24 @@ def register(sub) -> None:
         help="test: seconds per scene; small (default, 2,000 particles): about 2.5 min for all; "
         "large (8,000 particles): about 10-20 min for all",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the settling radii and jitter (default 0)")
-    p.add_argument("--procs", type=int, default=None, help="run LIGGGHTS with mpirun -np N")
-    p.add_argument("--timeout", type=float, default=1800.0, help="time limit of each engine run, s")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the settling radii and jitter, a non-negative integer (default 0)"
+    )
+    p.add_argument(
+        "--procs",
+        type=int,
+        default=None,
+        help="run LIGGGHTS with mpirun -np N, N from 1 to 4 per CPU of this machine (default: no mpirun)",
+    )
+    p.add_argument(
+        "--timeout", type=float, default=1800.0, help="time limit of each engine run, s (positive; default 1800)"
+    )
     p.add_argument(
         "--bodies",
         default=None,
         metavar="BODIES_NPZ",
-        help="compress: the bodies.npz of a `pavedem specimen` run, compressed in its mould",
+        help="compress only (refused with other scenes): the bodies.npz of a `pavedem specimen` run, "
+        "compressed in its mould",
     )
     p.add_argument("--json", action="store_true", help="print the JSON document instead of tables")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

@@ -114,6 +114,7 @@ def _invert(args) -> int:
 
 def _dynmod_table(path):
     """The lab |E*| table: the paper's Table 7, or a CSV with ageing, frequency_hz, dynamic_modulus_pa[, phase_angle_deg]."""
+    import numpy as np
     import pandas as pd
 
     from pavedem.analysis.mesoparams import builtin_dynamic_modulus
@@ -129,11 +130,32 @@ def _dynmod_table(path):
     df["ageing"] = df["ageing"].astype(str)
     for col in ("frequency_hz", "dynamic_modulus_pa", "phase_angle_deg"):
         if col in df.columns:
-            values = pd.to_numeric(df[col], errors="coerce")
-            if values.isna().any():
-                bad = df[col][values.isna()].iloc[0]
-                raise InputError(f"--dynmod {col}", bad, f"numbers in every row of {path}")
+            values = pd.to_numeric(df[col], errors="coerce").astype(float)
+            bad = ~np.isfinite(values.to_numpy())  # text, an empty cell or an infinity
+            if bad.any():
+                row = int(bad.argmax())
+                cell = df[col].iloc[row]
+                cell = "" if pd.isna(cell) else cell if isinstance(cell, str) else float(cell)
+                raise InputError(f"--dynmod {col}", cell, f"a finite number in row {row + 1} of {path}")
             df[col] = values
+    if "phase_angle_deg" in df.columns:
+        outside = ~df["phase_angle_deg"].between(0.0, 90.0)
+        if outside.any():
+            row = int(outside.to_numpy().argmax())
+            value = float(df["phase_angle_deg"].iloc[row])
+            raise InputError(
+                "--dynmod phase_angle_deg", value, f"a phase angle of 0-90 degrees (row {row + 1} of {path})"
+            )
+    repeated = df.duplicated(["ageing", "frequency_hz"], keep="first").to_numpy()
+    if repeated.any():
+        row = int(repeated.argmax())
+        a, f = df["ageing"].iloc[row], float(df["frequency_hz"].iloc[row])
+        first = int(((df["ageing"] == a) & (df["frequency_hz"] == f)).to_numpy().argmax())
+        raise InputError(
+            "--dynmod frequency_hz",
+            f,
+            f"each frequency once per ageing state ({a}: rows {first + 1} and {row + 1} of {path})",
+        )
     return df, str(path)
 
 

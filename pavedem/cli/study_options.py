@@ -6,6 +6,7 @@ Used by each study's ``add_arguments``/``from_args`` (:mod:`pavedem.workflows.re
 from __future__ import annotations
 
 import math
+import re
 
 from pavedem.errors import InputError
 
@@ -18,17 +19,33 @@ __all__ = [
     "timeout_s",
     "seeds",
     "workers",
+    "check_scheduler",
 ]
+
+# a Dask scheduler address: tcp://HOST:PORT (or tls, ws, wss, inproc)
+_SCHEDULER_ADDRESS = re.compile(r"(tcp|tls|ws|wss|inproc)://[^\s/]+(:\d+)?/?")
+
+
+def check_scheduler(address: str | None) -> None:
+    """Refuse a ``--scheduler`` that is not a Dask address, before any work (None: not given)."""
+    if address is not None and not _SCHEDULER_ADDRESS.fullmatch(address):
+        raise InputError("--scheduler", address, "a Dask scheduler address such as tcp://HOST:8786")
 
 
 def comma_list(text: str | None, field: str, convert, expected: str, positive: bool = False):
-    """``"a,b,c"`` -> a tuple of ``convert`` values, None when not given."""
-    if not text:
+    """``"a,b,c"`` -> a tuple of ``convert`` values, None when not given.
+
+    An empty text is refused (``--rates ''`` is a mistake, not "the default"), and so are
+    non-finite numbers (``inf`` passed ``> 0``).
+    """
+    if text is None:
         return None
     try:
         values = tuple(convert(v.strip()) for v in text.split(","))
     except ValueError:
         raise InputError(field, text, expected) from None
+    if any(isinstance(v, float) and not math.isfinite(v) for v in values):
+        raise InputError(field, text, f"finite values: {expected}")
     if positive and any(not v > 0 for v in values):
         raise InputError(field, text, f"positive values: {expected}")
     return values

@@ -26,7 +26,8 @@ class Case(StrictModel):
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
     description: str = ""
     preset: str | None = None
-    seed: int = Field(1, ge=0)
+    # strict: ``seed = true`` is not 1; below 2**32, as the engines' and SciPy's generators take it
+    seed: int = Field(1, ge=0, lt=2**32, strict=True)
     specimen: SpecimenConfig
     contacts: ContactsConfig | None = None
     sensor: SensorConfig | None = None

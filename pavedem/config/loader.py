@@ -50,6 +50,8 @@ def _read_toml(path, source: str) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(source, str(path), f"valid TOML ({exc})") from None
+    except UnicodeDecodeError as exc:  # a binary file: TOML is UTF-8 text
+        raise InputError(source, str(path), f"a UTF-8 TOML text file ({exc.reason} at byte {exc.start})") from None
 
 
 def _builtin_raw(name: str) -> dict:

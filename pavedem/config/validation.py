@@ -10,9 +10,13 @@ __all__ = ["StrictModel", "SummaryModel", "validate_model", "CaseInputError", "r
 
 
 class StrictModel(BaseModel):
-    """Base of every configuration model: unknown keys are errors, values are validated on assignment."""
+    """Base of every configuration model: unknown keys are errors, values are validated on assignment.
 
-    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False)
+    Infinite and NaN floats are refused everywhere (``allow_inf_nan=False``): ``gt=0`` alone lets
+    ``inf`` through (a mould height of inf started YADE; the gradation printed NaN counts).
+    """
+
+    model_config = ConfigDict(extra="forbid", validate_assignment=True, frozen=False, allow_inf_nan=False)
 
 
 class SummaryModel(BaseModel):

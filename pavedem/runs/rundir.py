@@ -67,6 +67,19 @@ class RunDir:
             raise InputError(str(path), type(inputs).__name__, "a JSON object (the run's inputs)")
         return inputs
 
+    def require_inputs(self, keys) -> dict:
+        """:meth:`inputs`, refused (exit 2) when one of ``keys`` is missing: a resume must not fall
+        back to defaults or fail half-way with the manifest already rewritten."""
+        inputs = self.inputs()
+        missing = [k for k in keys if k not in inputs]
+        if missing:
+            raise InputError(
+                f"{self.path / 'inputs.json'}: {missing[0]}",
+                "missing",
+                f"the run's inputs as written when it was made (keys {', '.join(sorted(keys))})",
+            )
+        return inputs
+
     def update(self, **fields) -> dict:
         """Merge ``fields`` into the manifest (atomic rewrite)."""
         m = self.manifest()
@@ -123,8 +136,8 @@ def new_run(
     """
     digest = input_hash(inputs)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-    if run_id and (run_id in (".", "..") or "/" in run_id or "\\" in run_id):
-        raise InputError("--out-id", run_id, "a directory name (no path separators, not . or ..)")
+    if run_id is not None and (not run_id.strip() or run_id in (".", "..") or "/" in run_id or "\\" in run_id):
+        raise InputError("--out-id", run_id, "a non-empty directory name (no path separators, not . or ..)")
     run_id = run_id or f"{stamp}-{digest[:8]}"
     path = Path(root) / case_name / run_id
     if path.exists() and not exist_ok and any(path.iterdir()):

@@ -74,8 +74,10 @@ class CalibrationFit:
 
     def validate(self):
         """Check everything before work starts (exit 2 on bad input, nothing written)."""
+        from pavedem.cli.study_options import check_scheduler
         from pavedem.config.case import Case
         from pavedem.config.validation import validate_model
+        from pavedem.workflows.registry import get_study
 
         if not isinstance(self.budget, int) or self.budget < 1:
             raise InputError("--budget", self.budget, "an integer >= 1 (evaluations)")
@@ -87,6 +89,9 @@ class CalibrationFit:
             raise InputError("--local-cluster", self.local_cluster, "an integer >= 1 (Dask workers)")
         if self.scheduler and self.local_cluster:
             raise InputError("--scheduler", self.scheduler, "either --scheduler or --local-cluster")
+        check_scheduler(self.scheduler)
+        if not 0 <= self.sampler_seed < 2**32:  # optuna's TPE and SALib take 32-bit seeds
+            raise InputError("--sampler-seed", self.sampler_seed, "an integer from 0 to 2**32 - 1")
         if self.objective not in OBJECTIVES:
             raise InputError("--objective", self.objective, f"one of {', '.join(OBJECTIVES)}")
         if self.explore is not None and self.explore < 1:
@@ -106,11 +111,11 @@ class CalibrationFit:
 
         # the study can be run at every target point
         check_target(self.study, validate_model(Case, base, self.case.name), self.target)
-        for corner in ("lo", "hi"):  # the case must stay valid over the whole box
+        for corner in ("lo", "hi"):  # the case, its [test] section too, must stay valid over the whole box
             values = {p.path: getattr(p, corner) for p in self.params}
-            validate_model(
-                Case, apply_params(base, values), f"{self.case.name} with every parameter at its {corner.upper()}"
-            )
+            name = f"{self.case.name} with every parameter at its {corner.upper()}"
+            corner_case = validate_model(Case, apply_params(base, values), name)
+            get_study(self.study).check_case(corner_case.model_copy(update={"name": name}))
         return base
 
     def n_explore(self) -> int:

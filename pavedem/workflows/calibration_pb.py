@@ -122,6 +122,8 @@ class PbCalibration:
         self.final_strain = _positive("--strain", self.final_strain, upper=0.01)
         self.travel_times = _positive("--travel-times", self.travel_times)
         self.radius_m = _positive("--radius-mm", self.radius_m)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
+            raise InputError("--seed", self.seed, "an integer from 0 to 2**32 - 1")
         if not (math.isfinite(float(self.friction)) and float(self.friction) >= 0):
             raise InputError("--friction", self.friction, "a friction coefficient >= 0")
         if int(self.n_steps) != self.n_steps or self.n_steps < 200:
@@ -385,7 +387,8 @@ def fit_lines(rows: list) -> dict:
 def make_from_run(run, progress: bool = True) -> dict:
     """Make (or resume) a calibrate-pb run from its ``inputs.json``: finished points are skipped."""
 
-    d = run.inputs()
+    # every field its inputs() writes: an emptied inputs.json must not run the defaults
+    d = run.require_inputs([k for k in PbCalibration().inputs() if k != "case"])
     d.pop("case", None)
     fields_ = {k: (tuple(v) if isinstance(v, list) else v) for k, v in d.items()}
     maker = PbCalibration(**fields_, progress=progress).validate()

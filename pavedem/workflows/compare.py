@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +19,7 @@ from pavedem.workflows.compare_scenes import (
     SCENES,
     SIZES,
     compress_spec,
+    read_specimen_bodies,
     scene_spec,
     settle_container,
     settle_spec,
@@ -34,6 +37,7 @@ __all__ = [
     "run_checks",
     "run_bench",
     "perturbed_spec",
+    "max_procs",
 ]
 
 REPORT_NAME = "compare-report.md"
@@ -94,10 +98,30 @@ class Comparison:
     name: str = "compare"
 
     def __post_init__(self):
+        """Every parameter checked before any run (errors name the options of `pavedem compare`)."""
         if self.scene not in SCENES:
             scene_spec(self.scene, self.size)  # refuses bond/Burgers scenes with the reason, else unknown name
         if self.size not in SIZES:
             raise InputError("size", self.size, f"one of {', '.join(SIZES)}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise InputError("--seed", self.seed, "a non-negative integer")
+        t = self.timeout_s
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
+            raise InputError("--timeout", t, "a positive, finite time limit per engine run in seconds")
+        procs = self.liggghts_procs
+        if procs is not None and (
+            isinstance(procs, bool) or not isinstance(procs, (int, np.integer)) or not 1 <= procs <= max_procs()
+        ):
+            raise InputError("--procs", procs, f"an MPI rank count from 1 to {max_procs()} (4 per CPU of this machine)")
+        if self.bodies is not None:
+            if self.scene != "compress":
+                raise InputError(
+                    "--bodies",
+                    self.bodies,
+                    f"no bodies file with the {self.scene} scene: only compress uses one "
+                    "(run `pavedem compare compress --bodies FILE`, the other scenes without it)",
+                )
+            read_specimen_bodies(self.bodies)
 
     # -- steps ------------------------------------------------------------------
     def spec(self, out_dir: Path) -> dict:
@@ -187,6 +211,11 @@ class Comparison:
         return summary
 
 
+def max_procs() -> int:
+    """The largest ``--procs``: 4 MPI ranks per CPU (``mpirun --oversubscribe`` allows more, to no gain)."""
+    return 4 * (os.cpu_count() or 1)
+
+
 def perturbed_spec(spec: dict, seed: int = 0, scale_m: float = 1.0e-12) -> dict:
     """``spec`` with every particle position moved by a seeded normal draw of ``scale_m`` (sensitivity probe)."""
     rng = np.random.default_rng(seed + 7919)
@@ -233,6 +262,9 @@ def run_comparisons(
 ) -> dict:
     """Run ``scenes`` (names, or ``["all"]``) into ``out_dir``; write the report; return the document."""
     names = list(SCENES) if list(scenes) == ["all"] else list(scenes)
+    repeated = sorted({s for s in names if names.count(s) > 1})
+    if repeated:
+        raise InputError("SCENE", repeated[0], f"each scene once (given {names.count(repeated[0])} times)")
     makers = [
         Comparison(
             s,

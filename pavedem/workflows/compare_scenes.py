@@ -20,6 +20,7 @@ __all__ = [
     "compress_spec",
     "settle_container",
     "specimen_container",
+    "read_specimen_bodies",
     "sphere_mass",
     "linear_impact",
     "slip_to_roll_time",
@@ -304,6 +305,37 @@ def _tube(radius: float, z0: float, z1: float, segments: int = 48) -> list:
     return tris
 
 
+def _positive_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+
+
+def read_specimen_bodies(bodies_path, field: str = "--bodies") -> dict:
+    """The bodies of a ``bodies.npz`` the compress scene can load (:func:`read_bodies_file`), or InputError.
+
+    Besides a valid body table: ``aggregate_id`` per body, single spheres (not clumped
+    aggregates) and a ``meta_json`` mould, a cylinder with ``radius_m`` or a prism (box) with
+    ``length_m`` and ``width_m`` (positive, m).
+    """
+    from pavedem.specimen.bodies_file import read_bodies_file
+
+    bodies = read_bodies_file(bodies_path, field, require=("aggregate_id",), meta=True)
+    src, meta = str(bodies_path), bodies["meta"]
+    if np.any(bodies["columns"]["aggregate_id"] >= 0) and meta.get("aggregate_mode", "sphere") != "sphere":
+        raise InputError(
+            field, src, "a specimen of single spheres (its aggregates are clumps, which this comparison does not model)"
+        )
+    mould = meta.get("mould")
+    shape = mould.get("shape") if isinstance(mould, dict) else None
+    dims = ("radius_m",) if shape == "cylinder" else ("length_m", "width_m")  # a prism (or box) otherwise
+    if not isinstance(shape, str) or not all(_positive_number(mould.get(k)) for k in dims):
+        raise InputError(
+            field,
+            src,
+            f"a meta_json mould: a cylinder with radius_m or a prism with length_m, width_m (got {mould!r})",
+        )
+    return bodies
+
+
 def specimen_container(bodies_path, modulus_pa: float = 1.0e8, density_kg_m3: float = 2500.0) -> tuple:
     """Packing and mould of a specimen saved by ``pavedem specimen`` (``bodies.npz``).
 
@@ -313,27 +345,14 @@ def specimen_container(bodies_path, modulus_pa: float = 1.0e8, density_kg_m3: fl
     contacts in PFC's effective-modulus form, ``k_n = E pi r^2 / (2 r) = E pi r / 2`` at the
     mean radius, ``k_t = 2/7 k_n``, friction 0.5, damping ratio 0.5; walls rigid.
     """
-    from pavedem.yade_scripts.runtime.specimen.bodies import load_bodies
-
-    try:
-        table, meta = load_bodies(bodies_path)
-    except (OSError, KeyError, ValueError) as exc:
-        raise InputError("bodies", str(bodies_path), f"a bodies.npz written by pavedem specimen ({exc})") from exc
-    if np.any(np.asarray(table["aggregate_id"]) >= 0) and meta.get("aggregate_mode", "sphere") != "sphere":
-        raise InputError(
-            "bodies",
-            str(bodies_path),
-            "a specimen of single spheres (its aggregates are clumps, which this comparison does not model)",
-        )
-    radius = np.asarray(table["radius_m"], float)
-    pos = np.column_stack([table["x_m"], table["y_m"], table["z_m"]]).astype(float)
+    bodies = read_specimen_bodies(bodies_path)
+    radius, pos, mould = bodies["radius_m"], bodies["pos_m"], bodies["meta"]["mould"]
     r0, r_min = float(radius.mean()), float(radius.min())
     kn = modulus_pa * math.pi * r0 / 2
     m_mean = float(sphere_mass(r0, density_kg_m3))
     pp = _contact(
         kn, kn * 2 / 7, damping_for_ratio(0.5, kn, m_mean / 2), damping_for_ratio(0.5, kn * 2 / 7, m_mean / 2), 0.5
     )
-    mould = meta["mould"]
     lo, hi = (pos - radius[:, None]).min(axis=0), (pos + radius[:, None]).max(axis=0)
     top = float(hi[2]) + 2 * r0
     walls = [{"name": "floor", "axis": "z", "position_m": min(0.0, float(lo[2]))}]

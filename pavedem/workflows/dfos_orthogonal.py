@@ -245,6 +245,9 @@ class DfosOrthogonal:
             raise InputError("--workers", self.workers, "an integer >= 1")
         if self.local_cluster is not None and self.local_cluster < 1:
             raise InputError("--local-cluster", self.local_cluster, "an integer >= 1 (Dask workers)")
+        from pavedem.cli.study_options import check_scheduler
+
+        check_scheduler(self.scheduler)
         if self.cluster is not None:  # the job size against the threads, before any reference run
             from pavedem.batch.cluster import check_cores
             from pavedem.yade_scripts.runner import yade_threads

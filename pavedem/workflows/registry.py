@@ -145,11 +145,18 @@ def make_from_run(run, progress: bool = True) -> dict:
     from pavedem.config.case import Case
     from pavedem.config.validation import validate_model
 
-    inputs = run.inputs()
+    inputs = run.require_inputs(("kind", "case"))
     study = get_study(inputs["kind"])
     case = validate_model(Case, inputs["case"], str(run.path / "inputs.json"))
     execution = run.manifest().get("execution", {})
-    maker = study.maker_class().from_inputs(case, inputs, progress=progress, execution=execution)
+    try:  # the maker's own keys (seeds, spans, rates ...); nothing is written yet
+        maker = study.maker_class().from_inputs(case, inputs, progress=progress, execution=execution)
+    except KeyError as exc:
+        raise InputError(
+            f"{run.path / 'inputs.json'}: {exc.args[0]}",
+            "missing",
+            f"the {study.name} inputs as written when the run was made",
+        ) from None
     return maker.make(run)
 
 

@@ -107,7 +107,7 @@ def _copy(src: Path, dst: Path) -> None:
 
 def make_from_run(run, progress: bool = True) -> dict:
     """(Re)make a specimen run from its ``inputs.json`` (``pavedem resume``)."""
-    inputs = run.inputs()
+    inputs = run.require_inputs(("specimen", "templates", "seed"))
     return make_specimen(run, inputs, progress=progress)
 
 
