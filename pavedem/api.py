@@ -65,10 +65,12 @@ def make(study, case, args):
     Nothing is written before the inputs are valid (exit 2) and YADE is found (exit 3).
     """
     from pavedem.cli.options import apply_case_threads, threads_in_force
+    from pavedem.cli.paths import check_output_path
     from pavedem.engines import require_yade
     from pavedem.runs import new_run
 
     with threads_in_force(args):  # --threads / threads=N (exit 2 on a bad value), else the case's [run]
+        check_output_path(args.root, "--root", "dir")
         apply_case_threads(args, case)
         maker = study.maker_class().from_args(case, args)
         maker.validate()

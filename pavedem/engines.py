@@ -62,7 +62,8 @@ class EngineInfo:
 def _which(name: str) -> str | None:
     override = os.environ.get(f"PAVEDEM_{name.upper()}")
     if override:
-        return shutil.which(override) or (override if os.access(override, os.X_OK) else None)
+        found = shutil.which(override)  # None for a directory, unlike os.access(X_OK)
+        return found or (override if os.path.isfile(override) and os.access(override, os.X_OK) else None)
     return shutil.which(name)
 
 

@@ -32,7 +32,7 @@ def _refused(argv, capsys, field, folder) -> str:
     assert err.startswith(f"pavedem: {field} = "), err
     assert "Traceback" not in out + err
     assert _tree(folder) == before
-    return err
+    return out + err  # both streams: a dry run prints its plan on stdout
 
 
 # 1. plan fields of the wrong type

@@ -145,3 +145,50 @@ def test_json_failure_is_one_error_document_on_stdout():
     assert doc["ok"] is False and doc["exit_code"] == 2
     assert [p["field"] for p in doc["problems"]] == ["seed", "specimen.mould.height_m"]
     assert "seed" in err
+
+
+def test_resume_refuses_one_edited_value_by_the_input_hash(tmp_path):
+    # every key still there (require_inputs passes): only the manifest's input_hash tells
+    path = _interrupted_run(tmp_path)
+    inputs = json.loads((path / "inputs.json").read_text())
+    inputs["seeds"] = 2
+    (path / "inputs.json").write_text(json.dumps(inputs))
+    manifest = (path / "manifest.json").read_text()
+    err = _refused(["resume", path, "--no-progress"], "inputs.json")
+    assert "edited" in err and "input_hash" in err
+    assert (path / "manifest.json").read_text() == manifest
+
+
+def test_seed_bounds_are_exact():
+    assert run_cli(["validate", "cai2013-csr", "--set", f"seed={2**32 - 1}"])[0] == 0
+    _refused(["validate", "cai2013-csr", "--set", f"seed={2**32}"], "seed")
+    _refused(["validate", "cai2013-csr", "--set", "seed=1.0"], "seed")  # a float is not a seed
+
+
+def test_seeds_beyond_the_32_bit_range_are_refused_before_work(tmp_path):
+    argv = ["reproduce", "dfos-orthogonal", "--set", f"seed={2**32 - 1}", "--seeds", "2"]
+    _refused(argv + ["--root", tmp_path / "runs", "--no-progress"], "--seeds")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_json_failure_after_parsing_is_still_one_document(tmp_path):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    # the analysis printed its JSON, then the write failed and a second document followed
+    code, out, err = run_cli(["analyze", "orthogonal", "--builtin", "dfos-table9", "--json", "--out", afile / "sub"])
+    assert code == 2 and strict_loads(out)["field"] == "--out"
+    # `run` parses --json late (its study's options): the error document was missing
+    code, out, err = run_cli(["run", "cai2013-csr", "--json", "--rates", ""])
+    assert code == 2 and strict_loads(out)["field"] == "--rates"
+
+
+def test_engine_override_that_is_a_directory_is_a_missing_engine(tmp_path, monkeypatch):
+    # os.access(dir, X_OK) is true: the directory was taken for YADE and doctor exited 2
+    from pavedem.engines import find_yade
+
+    monkeypatch.setenv("PAVEDEM_YADE", str(tmp_path))
+    find_yade.cache_clear()
+    try:
+        assert run_cli(["doctor", "--json"])[0] == 3
+    finally:
+        find_yade.cache_clear()

@@ -196,6 +196,10 @@ def _check_factors(factors: dict, field: str = "factors") -> dict:
         raise InputError(field, factors, "at least one factor NAME=LEVEL1,LEVEL2,...")
     out = {}
     for name, levels in factors.items():
+        if isinstance(levels, (range, np.ndarray, tuple)):  # API callers: numpy arrays and ranges of levels
+            levels = list(levels)
+        if isinstance(levels, list):
+            levels = [v.item() if isinstance(v, np.generic) else v for v in levels]
         if not isinstance(levels, (list, tuple)) or not all(isinstance(v, _LEVEL_TYPES) for v in levels):
             raise InputError(f"{field}.{name}", levels, "a list of levels (numbers or strings), e.g. [1.0, 2.0]")
         levels = tuple(levels)

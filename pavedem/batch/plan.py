@@ -129,6 +129,8 @@ def expand_runs(
     if unknown:
         raise InputError("design.keys", unknown, f"factors of the design: {', '.join(design.factors)}")
     if seeds is not None:
+        if isinstance(seeds, (range, tuple)) or type(seeds).__module__ == "numpy":  # API callers
+            seeds = [s.item() if hasattr(s, "item") else s for s in list(seeds)]  # np.int64 -> int
         if (
             not isinstance(seeds, (list, tuple))
             or not seeds
@@ -216,9 +218,17 @@ def plan_from_dict(doc: dict, root: Path | None = None) -> Plan:
     for required in ("name", "run_one"):
         if required not in batch:
             raise InputError(f"batch.{required}", None, "a value in the [batch] table")
-    # the name is a directory under runs/batch/: one path component, never "." or ".."
-    name = _string(
-        batch, "name", "a directory name: letters, digits, _ . + - from a letter or digit (no /, not . or ..)", _NAME
+    # without out_dir the name is a directory under runs/batch/: one path component, never "." or "..";
+    # with it the name is free text (e.g. "Table 9 sweep")
+    name = (
+        _string(batch, "name", "a non-empty string")
+        if "out_dir" in batch
+        else _string(
+            batch,
+            "name",
+            "a directory name: letters, digits, _ . + - from a letter or digit (no /, not . or ..)",
+            _NAME,
+        )
     )
     resolve_callable(batch["run_one"])
     out_dir = root / (

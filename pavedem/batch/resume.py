@@ -20,7 +20,9 @@ def _read_object(path: Path) -> dict | None:
         return {}
     try:
         doc = json.loads(path.read_text())
-    except (OSError, ValueError):  # ValueError: invalid JSON, and bytes that are not UTF-8
+    except ValueError:  # invalid JSON, and bytes that are not UTF-8; an OSError (permissions, a
+        # file system hiccup while another driver replaces it) is raised: a run being written
+        # must not be set aside and redone
         return None
     return doc if isinstance(doc, dict) else None
 

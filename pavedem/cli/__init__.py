@@ -96,11 +96,6 @@ def _main(argv: list[str] | None) -> int:
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
-    except (IsADirectoryError, NotADirectoryError, FileExistsError, PermissionError) as exc:
-        # a path the user gave cannot be written or read as asked (``--out`` an existing directory
-        # or under a regular file, ``--root`` a file): bad input, exit 2; the atomic writers leave
-        # no temporary file and nothing else was written before the failing one
-        return _fail(args, _path_message(exc), 2)
     return int(code or 0)
 
 
@@ -124,19 +119,6 @@ def _fail(args, message: str, code: int, exc: Exception | None = None) -> int:
         except BrokenPipeError:
             pass
     return code
-
-
-def _path_message(exc: OSError) -> str:
-    kinds = (
-        (IsADirectoryError, "is a directory (expected a file path)"),
-        (NotADirectoryError, "lies under a file, not a directory"),
-        (FileExistsError, "exists and is not a directory"),
-        (PermissionError, "cannot be written or read here"),
-    )
-    what = next(text for kind, text in kinds if isinstance(exc, kind))
-    # os.replace(tmp, path) names the temporary file first and the user's path second
-    path = exc.filename2 or exc.filename or "a path"
-    return f"{path}: {what} ({exc.strerror})"
 
 
 if __name__ == "__main__":  # pragma: no cover

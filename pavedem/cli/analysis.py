@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from pavedem.cli.paths import check_output_path
 from pavedem.errors import InputError
 from pavedem.yade_scripts.runtime.files import json_dumps
 
@@ -59,6 +60,7 @@ def _design(args) -> int:
         return 0
     if not args.name:
         raise InputError("design", None, "an array name (e.g. L16), 'full' or a built-in run list (see --list)")
+    check_output_path(args.out, "--out", "file")
     factors = {}
     for spec in args.factors or []:
         name, levels = parse_factor_spec(spec)
@@ -86,6 +88,7 @@ def _analyze(args) -> int:
 
     if (args.file is None) == (args.builtin is None):
         raise InputError("FILE", args.file, "a CSV file or --builtin NAME (exactly one)")
+    check_output_path(args.out, "--out", "dir")
     if args.builtin is not None:
         filename, default_response = BUILTIN_TABLES[args.builtin]
         df = builtin_table(filename)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from pavedem.cli.options import add_job_queue_arguments, add_threads_argument, cluster_from_args
+from pavedem.cli.paths import check_output_path
 from pavedem.cli.study_options import check_scheduler
 from pavedem.errors import InputError
 
@@ -28,6 +29,7 @@ def _batch(args) -> int:
             "--cluster", cluster.kind, "one of --cluster (or the plan's [cluster]), --scheduler and --local-cluster"
         )
     out_dir = args.out or plan.out_dir
+    check_output_path(out_dir, "--out" if args.out else "batch.out_dir", "dir")
     if args.dry_run:
         print(f"plan {plan.name}: {len(plan.runs)} runs of {plan.run_one} into {out_dir}")
         for spec in plan.runs:

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from pavedem.cli.options import add_threads_argument
+from pavedem.cli.paths import check_output_path
 from pavedem.errors import InputError
 
 __all__ = ["register"]
@@ -74,6 +75,8 @@ def _pb(args) -> int:
     from pavedem.runs import new_run
 
     maker = _maker(args).validate()  # exit 2 before anything is written
+    check_output_path(args.out, "--out", "dir")
+    check_output_path(args.root, "--root", "dir")
     if maker.case is not None:  # --specimen CASE: its [run] threads unless --threads was given
         from pavedem.cli.options import apply_case_threads
 
@@ -129,6 +132,8 @@ def _fit(args) -> int:
         progress=not (args.json or args.no_progress),
     )
     fit.validate()  # exit 2 before anything is written
+    check_output_path(args.out, "--out", "dir")
+    check_output_path(args.root, "--root", "dir")
     require_yade()  # exit 3 before anything is written
     inputs = fit.inputs()
     digest = input_hash(inputs)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from pavedem.cli.paths import check_output_path
 from pavedem.config import PRESETS, builtin_cases, case_description, load_case, to_toml
 from pavedem.errors import InputError
 from pavedem.yade_scripts.runtime.files import atomic_write_text, json_dumps
@@ -31,6 +32,7 @@ def _init(args) -> int:
         raise InputError("NAME", args.name, f"one of the built-in cases: {', '.join(builtin_cases())}")
     case = load_case(args.name, preset=args.preset)
     out = Path(args.out or f"{args.name}.toml")
+    check_output_path(args.out, "--out", "file")
     if out.exists() and not args.force:
         raise InputError("--out", str(out), "a file that does not exist yet (or pass --force)")
     header = (

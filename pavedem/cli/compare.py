@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pavedem.cli.options import add_threads_argument
+from pavedem.cli.paths import check_output_path
 from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register"]
@@ -12,6 +13,7 @@ def _run(args) -> int:
     from pavedem.verification import Check, format_table
     from pavedem.workflows.compare import run_comparisons
 
+    check_output_path(args.out, "--out", "dir")
     doc = run_comparisons(
         args.scene,
         args.out,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from pavedem.cli.paths import check_output_path
 from pavedem.errors import InputError
 
 __all__ = ["register"]
@@ -45,6 +46,7 @@ def _calibrate(args) -> int:
 
     if (args.file is None) == (not args.builtin):
         raise InputError("FILE", args.file, "a calibration CSV or --builtin (exactly one)")
+    check_output_path(args.out, "--out", "dir")
     table = builtin_calibration_table() if args.builtin else read_calibration_table(args.file)
     cal = calibrate_dfos(table)
     doc = cal.to_json_dict()
@@ -68,7 +70,7 @@ def _correct(args) -> int:
     from pavedem.analysis.tables import read_csv_table
 
     src = Path(args.file)
-    out = Path(args.out)
+    out = check_output_path(args.out, "--out", "file")
     if out.resolve() == src.resolve():
         raise InputError("--out", str(out), "a file other than the input")
     df = read_csv_table(src, "FILE", "a CSV of OFDR frequency shifts (GHz)")

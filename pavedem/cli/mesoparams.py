@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from pavedem.cli.paths import check_output_path
 from pavedem.errors import InputError
 
 __all__ = ["register", "format_burgers", "format_invert"]
@@ -173,6 +174,7 @@ def _fit_burgers(args) -> int:
             raise InputError("--ageing", a, f"an ageing state of {source}: " + ", ".join(sorted(set(table["ageing"]))))
     if args.out and not Path(args.out).resolve().parent.is_dir():
         raise InputError("--out", args.out, "a file in an existing directory")
+    check_output_path(args.out, "--out", "file")
     fits = {}
     for a in states:
         rows = table[table["ageing"] == a].sort_values("frequency_hz")

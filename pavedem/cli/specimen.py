@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from pavedem.cli.options import add_threads_argument, apply_case_threads
+from pavedem.cli.paths import check_output_path
 from pavedem.errors import InputError
 from pavedem.yade_scripts.runtime.files import json_dumps
 
@@ -101,8 +102,10 @@ def _specimen(args) -> int:
 
     case = _case(args)
     apply_case_threads(args, case)
-    if args.seed is not None and args.seed < 0:
-        raise InputError("--seed", args.seed, "a non-negative integer")
+    if args.seed is not None and not 0 <= args.seed < 2**32:
+        raise InputError("--seed", args.seed, "an integer from 0 to 2**32 - 1")
+    check_output_path(args.out, "--out", "dir")
+    check_output_path(args.root, "--root", "dir")
     inputs = specimen_inputs(case, seed=args.seed)
     require_yade()  # exit 3 (missing or too old) before anything is written
     if args.out:

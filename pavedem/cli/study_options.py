@@ -20,6 +20,7 @@ __all__ = [
     "seeds",
     "workers",
     "check_scheduler",
+    "check_seeds",
 ]
 
 # a Dask scheduler address: tcp://HOST:PORT (or tls, ws, wss, inproc)
@@ -49,6 +50,15 @@ def comma_list(text: str | None, field: str, convert, expected: str, positive: b
     if positive and any(not v > 0 for v in values):
         raise InputError(field, text, f"positive values: {expected}")
     return values
+
+
+def check_seeds(first_seed: int, n_seeds) -> None:
+    """``--seeds N`` from the case's seed: N >= 1 and every seed ``first + k`` below 2**32 (the engines'
+    and NumPy's generators), checked before work (a worker refused seed 2**32 after the reference runs)."""
+    if isinstance(n_seeds, bool) or not isinstance(n_seeds, int) or n_seeds < 1:
+        raise InputError("--seeds", n_seeds, "an integer >= 1")
+    if first_seed + n_seeds - 1 >= 2**32:
+        raise InputError("--seeds", n_seeds, f"seeds from the case's seed {first_seed} that stay below 2**32")
 
 
 def timeout_s(args) -> float:

@@ -390,8 +390,9 @@ class CaiCsr:
 
     def validate(self):
         """Check everything before work starts (exit 2 on bad input, nothing written)."""
-        if self.seeds < 1:
-            raise InputError("--seeds", self.seeds, "an integer >= 1")
+        from pavedem.cli.study_options import check_seeds
+
+        check_seeds(self.case.seed, self.seeds)
         if self.workers < 1:
             raise InputError("--workers", self.workers, "an integer >= 1")
         if self.strength is not None and self.strength not in STRENGTHS + ("both",):

@@ -81,8 +81,9 @@ class CalibrationFit:
 
         if not isinstance(self.budget, int) or self.budget < 1:
             raise InputError("--budget", self.budget, "an integer >= 1 (evaluations)")
-        if self.seeds < 1:
-            raise InputError("--seeds", self.seeds, "an integer >= 1")
+        from pavedem.cli.study_options import check_seeds
+
+        check_seeds(self.case.seed, self.seeds)
         if self.workers < 1:
             raise InputError("--workers", self.workers, "an integer >= 1")
         if self.local_cluster is not None and self.local_cluster < 1:

@@ -205,8 +205,9 @@ class DfosFourPointBending:
 
     def validate(self):
         """Check everything before work starts (exit 2 on bad input, nothing written)."""
-        if self.seeds < 1:
-            raise InputError("--seeds", self.seeds, "an integer >= 1")
+        from pavedem.cli.study_options import check_seeds
+
+        check_seeds(self.case.seed, self.seeds)
         if self.case.sensor is None or not self.case.sensor.enabled:
             raise InputError("sensor", None, "a [sensor] section (Condition II needs the sensor)")
         if self.case.specimen.channel is None:
