@@ -83,7 +83,7 @@ def _pb(args) -> int:
         apply_case_threads(args, maker.case)
     require_yade()  # exit 3 (missing or too old) before anything is written
     if args.out:
-        out = Path(args.out)
+        out = Path(args.out).resolve()  # "--out ." names its directory, not ""
         if out.exists() and (not out.is_dir() or any(out.iterdir())):
             raise InputError("--out", str(out), "a directory that does not exist yet (or is empty)")
         run = new_run(maker.name, "", maker.inputs(), maker.seed, root=out.parent, run_id=out.name, exist_ok=True)
@@ -137,7 +137,11 @@ def _fit(args) -> int:
     require_yade()  # exit 3 before anything is written
     inputs = fit.inputs()
     digest = input_hash(inputs)
-    out = Path(args.out) if args.out else Path(args.root) / "calibrate-fit" / f"{case.name}-{study}-{digest[:10]}"
+    out = (
+        Path(args.out).resolve()
+        if args.out
+        else Path(args.root) / "calibrate-fit" / f"{case.name}-{study}-{digest[:10]}"
+    )
     if (out / "manifest.json").is_file():
         old = json.loads((out / "manifest.json").read_text()).get("input_hash")
         if old != digest:

@@ -109,7 +109,7 @@ def _specimen(args) -> int:
     inputs = specimen_inputs(case, seed=args.seed)
     require_yade()  # exit 3 (missing or too old) before anything is written
     if args.out:
-        out = Path(args.out)
+        out = Path(args.out).resolve()  # "--out ." names its directory, not ""
         run = new_run("specimen", "", inputs, inputs["seed"], root=out.parent, run_id=out.name)
         run.update(case=case.name)
     else:
