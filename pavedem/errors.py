@@ -27,6 +27,9 @@ class InputError(PavedemError):
     exit_code = 2
 
     def __init__(self, field: str, value, expected: str):
+        # a NumPy scalar reads as its number ("nan", not "np.float64(nan)"); numpy is not imported here
+        if type(value).__module__ == "numpy" and hasattr(value, "item") and getattr(value, "ndim", 1) == 0:
+            value = value.item()
         self.field = field
         self.value = value
         self.expected = expected

@@ -192,3 +192,14 @@ def test_engine_override_that_is_a_directory_is_a_missing_engine(tmp_path, monke
         assert run_cli(["doctor", "--json"])[0] == 3
     finally:
         find_yade.cache_clear()
+
+
+def test_messages_show_numpy_scalars_as_numbers():
+    # the sweep saw "np.float64(nan)" and "np.int64(1)" in messages (NumPy 2's repr)
+    import numpy as np
+
+    from pavedem.errors import InputError
+
+    assert str(InputError("x", np.float64("nan"), "a number")) == "x = nan: expected a number"
+    assert str(InputError("n", np.int64(1), "2 or more")) == "n = 1: expected 2 or more"
+    assert InputError("n", np.int64(1), "2 or more").value == 1
