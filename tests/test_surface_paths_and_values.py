@@ -203,3 +203,10 @@ def test_messages_show_numpy_scalars_as_numbers():
     assert str(InputError("x", np.float64("nan"), "a number")) == "x = nan: expected a number"
     assert str(InputError("n", np.int64(1), "2 or more")) == "n = 1: expected 2 or more"
     assert InputError("n", np.int64(1), "2 or more").value == 1
+
+
+def test_missing_fields_say_missing_not_the_parent_table(tmp_path):
+    case = tmp_path / "miss.toml"
+    case.write_text('name = "x"\n[specimen]\n')
+    err = _refused(["validate", case], "specimen.mould")
+    assert "specimen.mould: missing" in err and "'{...}'" not in err

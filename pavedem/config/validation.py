@@ -45,10 +45,15 @@ class CaseInputError(InputError):
         return self.args[0]
 
 
+_MISSING = "a value (this field is required)"
+
+
 def _line(field: str, value, expected: str) -> str:
     """One problem line; a model-level check already names its fields and values in its message."""
     if value == "{...}" and ": expected " in expected:
         return f"  {field}: {expected}" if field != "(top level)" else f"  {expected}"
+    if value == "{...}" and expected == _MISSING:  # pydantic hands the parent table as the value
+        return f"  {field}: missing, expected {expected}"
     return f"  {field} = {value!r}: expected {expected}"
 
 
@@ -58,7 +63,7 @@ def _expected(err: dict) -> str:
     if kind == "extra_forbidden":
         return "no such key (unknown keys are refused; check the spelling)"
     if kind == "missing":
-        return "a value (this field is required)"
+        return _MISSING
     for prefix in ("Value error, ", "Input should be "):
         if msg.startswith(prefix):
             msg = msg[len(prefix) :]
