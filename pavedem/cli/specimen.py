@@ -6,7 +6,7 @@ from pathlib import Path
 
 from pavedem.cli.options import add_threads_argument, apply_case_threads
 from pavedem.cli.paths import check_output_path
-from pavedem.errors import InputError
+from pavedem.cli.study_options import check_seed
 from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register", "gradation_table", "summary_text"]
@@ -102,8 +102,8 @@ def _specimen(args) -> int:
 
     case = _case(args)
     apply_case_threads(args, case)
-    if args.seed is not None and not 0 <= args.seed < 2**32:
-        raise InputError("--seed", args.seed, "an integer from 0 to 2**32 - 1")
+    if args.seed is not None:
+        check_seed(args.seed, "--seed")
     check_output_path(args.out, "--out", "dir")
     check_output_path(args.root, "--root", "dir")
     inputs = specimen_inputs(case, seed=args.seed)

@@ -6,6 +6,7 @@ Used by each study's ``add_arguments``/``from_args`` (:mod:`pavedem.workflows.re
 from __future__ import annotations
 
 import math
+import numbers
 import re
 
 from pavedem.errors import InputError
@@ -21,6 +22,7 @@ __all__ = [
     "workers",
     "check_scheduler",
     "check_seeds",
+    "check_seed",
 ]
 
 # a Dask scheduler address: tcp://HOST:PORT (or tls, ws, wss, inproc)
@@ -50,6 +52,14 @@ def comma_list(text: str | None, field: str, convert, expected: str, positive: b
     if positive and any(not v > 0 for v in values):
         raise InputError(field, text, f"positive values: {expected}")
     return values
+
+
+def check_seed(value, option: str) -> int:
+    """One seed (``--seed``, ``--sampler-seed``): an integer (NumPy's too, not a bool) from 0 to 2**32 - 1,
+    as the engines', NumPy's, optuna's and SALib's generators take it."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= value < 2**32:
+        raise InputError(option, value, "an integer from 0 to 2**32 - 1")
+    return int(value)
 
 
 def check_seeds(first_seed: int, n_seeds) -> None:

@@ -74,7 +74,7 @@ class CalibrationFit:
 
     def validate(self):
         """Check everything before work starts (exit 2 on bad input, nothing written)."""
-        from pavedem.cli.study_options import check_scheduler
+        from pavedem.cli.study_options import check_scheduler, check_seed
         from pavedem.config.case import Case
         from pavedem.config.validation import validate_model
         from pavedem.workflows.registry import get_study
@@ -91,8 +91,7 @@ class CalibrationFit:
         if self.scheduler and self.local_cluster:
             raise InputError("--scheduler", self.scheduler, "either --scheduler or --local-cluster")
         check_scheduler(self.scheduler)
-        if not 0 <= self.sampler_seed < 2**32:  # optuna's TPE and SALib take 32-bit seeds
-            raise InputError("--sampler-seed", self.sampler_seed, "an integer from 0 to 2**32 - 1")
+        check_seed(self.sampler_seed, "--sampler-seed")
         if self.objective not in OBJECTIVES:
             raise InputError("--objective", self.objective, f"one of {', '.join(OBJECTIVES)}")
         if self.explore is not None and self.explore < 1:

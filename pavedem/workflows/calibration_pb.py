@@ -122,8 +122,9 @@ class PbCalibration:
         self.final_strain = _positive("--strain", self.final_strain, upper=0.01)
         self.travel_times = _positive("--travel-times", self.travel_times)
         self.radius_m = _positive("--radius-mm", self.radius_m)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed < 2**32:
-            raise InputError("--seed", self.seed, "an integer from 0 to 2**32 - 1")
+        from pavedem.cli.study_options import check_seed
+
+        check_seed(self.seed, "--seed")
         if not (math.isfinite(float(self.friction)) and float(self.friction) >= 0):
             raise InputError("--friction", self.friction, "a friction coefficient >= 0")
         if int(self.n_steps) != self.n_steps or self.n_steps < 200:

@@ -103,8 +103,9 @@ class Comparison:
             scene_spec(self.scene, self.size)  # refuses bond/Burgers scenes with the reason, else unknown name
         if self.size not in SIZES:
             raise InputError("size", self.size, f"one of {', '.join(SIZES)}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
-            raise InputError("--seed", self.seed, "a non-negative integer")
+        from pavedem.cli.study_options import check_seed
+
+        check_seed(self.seed, "--seed")
         t = self.timeout_s
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not (math.isfinite(t) and t > 0):
             raise InputError("--timeout", t, "a positive, finite time limit per engine run in seconds")
