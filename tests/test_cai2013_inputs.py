@@ -5,18 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pavedem.analysis.compression import dilation_of, inertia_bound, peak_of, power_law_fit
 from pavedem.cli import main
 from pavedem.config import load_case
 from pavedem.report.cai2013 import strain_levels
-from pavedem.workflows.cai2013 import (
-    csr_params,
-    csr_test,
-    dilation_of,
-    inertia_bound,
-    peak_of,
-    power_law_fit,
-    time_factor,
-)
+from pavedem.workflows.cai2013 import csr_params, csr_test, time_factor
 from pavedem.yade_scripts.runtime.jobs.uniaxial_csr import lateral_extent_m
 
 
