@@ -11,7 +11,7 @@ from pavedem.yade_scripts import run_yade_job
 from pavedem.yade_scripts import verify_laws as V
 from pavedem.yade_scripts.reader import read_json
 from pavedem.yade_scripts.runtime.laws.assign import LawTable
-from pavedem.yade_scripts.runtime.laws.groups import BurgersGroup
+from pavedem.yade_scripts.runtime.laws.burgers_group import BurgersGroup
 from pavedem.yade_scripts.runtime.laws.models import model_from_dict
 
 PRESETS = ("quick", "medium", "paper")

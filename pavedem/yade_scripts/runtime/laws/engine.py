@@ -11,8 +11,10 @@ import numpy as np
 
 from pavedem.yade_scripts.runtime.laws import kernels as kn_
 from pavedem.yade_scripts.runtime.laws.assign import LawTable, pair_name
-from pavedem.yade_scripts.runtime.laws.groups import BurgersGroup, LinearGroup, PBondGroup, _lookup
+from pavedem.yade_scripts.runtime.laws.burgers_group import BurgersGroup
+from pavedem.yade_scripts.runtime.laws.groups import LinearGroup, _lookup
 from pavedem.yade_scripts.runtime.laws.models import BurgersModel, LinearModel, ParallelBondModel
+from pavedem.yade_scripts.runtime.laws.pbond_group import PBondGroup
 
 __all__ = ["LawExtension", "ContactBlowUpError", "BREAK_COLUMNS", "fast_time_constant", "DEFAULT_VISC_EPS"]
 
