@@ -58,3 +58,44 @@ def test_resume_of_a_finished_run_skips_every_step(tiny_run, capsys):
     assert main(["resume", str(run_dir), "--force", "--no-progress"]) == 0
     assert "finished" in capsys.readouterr().out
     assert execution_option(open_run(run_dir), "timeout_s", None) == 1800.0
+
+
+def test_workers_run_the_conditions_side_by_side_with_the_same_results(tiny_run, tmp_path, tiny_beam_overrides):
+    """--workers 2: both specimens, then Condition I and II at once; each is its own single-threaded
+    YADE process with its own seed, so the stages and the coefficient are the serial run's bit for bit."""
+    from test_cli_contract import run_cli
+
+    serial_dir, _ = tiny_run
+    args = ["reproduce", "dfos-4pb", "--root", str(tmp_path), "--out-id", "w2", "--workers", "2", "--no-progress"]
+    for item in tiny_beam_overrides:
+        args += ["--set", item]
+    code, _, stderr = run_cli(args)
+    assert code == 0, stderr
+    side_dir = tmp_path / "dfos-4pb" / "w2"
+    manifest = json.loads((side_dir / "manifest.json").read_text())
+    assert manifest["execution"]["workers"] == 2  # kept for `pavedem resume`
+    for cond in ("I", "II"):
+        a, b = (
+            np.genfromtxt(d / "seed-1" / "span-50mm" / f"condition-{cond}" / "stages.csv", delimiter=",", names=True)
+            for d in (serial_dir, side_dir)
+        )
+        for name in ("load_n", "roller_travel_m", "zone_strain_reference"):
+            assert np.array_equal(a[name], b[name]), (cond, name)
+    cc = [json.loads((d / "summary.json").read_text())["correction_coefficient"] for d in (serial_dir, side_dir)]
+    assert cc[0]["through_origin"] == cc[1]["through_origin"]
+    # the two conditions overlapped in time: the second began before the first ended
+    from pavedem.yade_scripts.reader import read_records
+
+    spans = []
+    for cond in ("I", "II"):
+        walls = [
+            r["wall_s"] for r in read_records(side_dir / "seed-1" / "span-50mm" / f"condition-{cond}") if "wall_s" in r
+        ]
+        spans.append((min(walls), max(walls)))
+    starts, ends = zip(*spans)
+    assert max(starts) < min(ends)
+
+
+def test_workers_below_one_are_refused(tmp_path):
+    code = main(["reproduce", "dfos-4pb", "--root", str(tmp_path), "--workers", "0", "--no-progress"])
+    assert code == 2 and not any(tmp_path.iterdir())

@@ -12,7 +12,7 @@ from pavedem.config.validation import SummaryModel, repeated_tags
 from pavedem.errors import InputError
 from pavedem.workflows.bending import bending_params, bending_step, bending_test, roller_friction, step_beam_modulus_pa
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
-from pavedem.workflows.steps import STEP_TIME_LIMIT_S
+from pavedem.workflows.steps import STEP_TIME_LIMIT_S, side_by_side
 
 __all__ = [
     "DfosFourPointBending",
@@ -135,12 +135,16 @@ class DfosFourPointBending:
         Loading-roller spacings to run (the study's 100 mm; 50 and 150 mm as extra runs).
     progress : bool
         Progress bars while YADE runs.
+    workers : int
+        Engine steps run side by side: the two specimens of each seed, then Condition I and II of
+        every seed and span (each its own single-threaded YADE process, so only the wall time changes).
     """
 
     case: object
     seeds: int = 1
     loading_spans_m: tuple = (0.1,)
     progress: bool = True
+    workers: int = 1
     name: str = "dfos-4pb"
     timeout_s: float = STEP_TIME_LIMIT_S
     _timings: dict = field(default_factory=dict, repr=False)
@@ -148,9 +152,12 @@ class DfosFourPointBending:
     # -- the study's command line and run directory (pavedem.workflows.registry) ----------
     @staticmethod
     def add_arguments(p) -> None:
-        from pavedem.cli.study_options import add_seeds
+        from pavedem.cli.study_options import add_seeds, add_workers
 
         add_seeds(p)
+        add_workers(
+            p, "engine steps run side by side: specimens, then Condition I and II of each seed and span (default 1)"
+        )
         p.add_argument(
             "--roller-spacing",
             default=None,
@@ -161,7 +168,7 @@ class DfosFourPointBending:
 
     @classmethod
     def from_args(cls, case, args):
-        from pavedem.cli.study_options import comma_list, seeds, timeout_s
+        from pavedem.cli.study_options import comma_list, seeds, timeout_s, workers
 
         spans_mm = comma_list(
             args.roller_spacing,
@@ -177,13 +184,14 @@ class DfosFourPointBending:
             loading_spans_m=spans,
             progress=not args.no_progress,
             timeout_s=timeout_s(args),
+            workers=workers(args, 1),
         )
 
     def inputs(self) -> dict:
         return {"seeds": self.seeds, "loading_spans_m": list(self.loading_spans_m)}
 
     def execution(self) -> dict:
-        return {"timeout_s": self.timeout_s}
+        return {"timeout_s": self.timeout_s, "workers": self.workers}
 
     @classmethod
     def from_inputs(cls, case, inputs: dict, progress: bool = True, execution: dict | None = None):
@@ -193,6 +201,7 @@ class DfosFourPointBending:
             loading_spans_m=tuple(inputs["loading_spans_m"]),
             progress=progress,
             timeout_s=(execution or {}).get("timeout_s") or STEP_TIME_LIMIT_S,
+            workers=(execution or {}).get("workers") or 1,
         )
 
     @staticmethod
@@ -208,6 +217,8 @@ class DfosFourPointBending:
         from pavedem.cli.study_options import check_seeds
 
         check_seeds(self.case.seed, self.seeds)
+        if not isinstance(self.workers, int) or isinstance(self.workers, bool) or self.workers < 1:
+            raise InputError("--workers", self.workers, "an integer >= 1")
         if self.case.sensor is None or not self.case.sensor.enabled:
             raise InputError("sensor", None, "a [sensor] section (Condition II needs the sensor)")
         if self.case.specimen.channel is None:
@@ -232,34 +243,47 @@ class DfosFourPointBending:
         tests = self.validate()
         case_i, case_ii = condition_cases(self.case)
         t0 = time.time()
-        results = []
         with run.running(self.name):
-            for k in range(self.seeds):
-                seed = self.case.seed + k
-                spec_i = specimen_step(
-                    run.path / f"seed-{seed}",
-                    specimen_inputs(case_i, seed),
-                    progress=self.progress,
-                    timeout_s=self.timeout_s,
-                )
-                spec_ii = specimen_step(
-                    run.path / f"seed-{seed}" / "with-sensor",
-                    specimen_inputs(case_ii, seed),
-                    progress=self.progress,
-                    timeout_s=self.timeout_s,
-                )
-                for span, test in tests:
-                    tag = f"seed-{seed}/span-{round(span * 1000)}mm"
-                    p_i = reference_params(self.case, test, spec_i / "bodies.npz")
-                    p_ii = bending_params(case_ii, test, spec_ii / "bodies.npz", sensor=sensor_job_params(case_ii))
-                    cond_i = bending_step(run.path, f"{tag}/condition-I", p_i, seed, self.progress, self.timeout_s)
-                    cond_ii = bending_step(run.path, f"{tag}/condition-II", p_ii, seed, self.progress, self.timeout_s)
-                    results.append(pair_result(seed, span, cond_i, cond_ii))
+            results = self._run_steps(run, tests, case_i, case_ii)
             summary = self._summarise(results, time.time() - t0)
             from pavedem.report.dfos import write_outputs
 
             write_outputs(run, self, results, summary)
         return summary
+
+    def _run_steps(self, run, tests, case_i, case_ii) -> list:
+        """The specimens, then both conditions of every seed and span, ``workers`` steps at a time.
+
+        Returns one :func:`pair_result` per (seed, span), seeds then spans in order. A step that
+        finished before (a resumed run) is skipped by ``yade_step``.
+        """
+        bars = self.progress and self.workers == 1  # one progress bar at a time
+        seeds = [self.case.seed + k for k in range(self.seeds)]
+
+        def specimen(task):
+            seed, cond = task
+            case, where = (case_i, f"seed-{seed}") if cond == "I" else (case_ii, f"seed-{seed}/with-sensor")
+            return specimen_step(run.path / where, specimen_inputs(case, seed), progress=bars, timeout_s=self.timeout_s)
+
+        spec_tasks = [(seed, cond) for seed in seeds for cond in ("I", "II")]
+        specimens = dict(zip(spec_tasks, side_by_side(specimen, spec_tasks, self.workers)))
+
+        def condition(task):
+            seed, span, test, cond = task
+            name = f"seed-{seed}/span-{round(span * 1000)}mm/condition-{cond}"
+            bodies = specimens[(seed, cond)] / "bodies.npz"
+            if cond == "I":
+                params = reference_params(self.case, test, bodies)
+            else:
+                params = bending_params(case_ii, test, bodies, sensor=sensor_job_params(case_ii))
+            out = bending_step(run.path, name, params, seed, bars, self.timeout_s)
+            if self.progress and not bars:
+                print(f"{name}: done ({out['wall_s']:.0f} s)", flush=True)
+            return out
+
+        tasks = [(seed, span, test, cond) for seed in seeds for span, test in tests for cond in ("I", "II")]
+        outs = side_by_side(condition, tasks, self.workers)
+        return [pair_result(t[0], t[1], outs[i], outs[i + 1]) for i, t in enumerate(tasks) if t[3] == "I"]
 
     def _summarise(self, results, wall_s) -> dict:
         from pavedem.analysis.correction import combine_seeds
