@@ -55,12 +55,20 @@ def _interp(x, y, at: float) -> float:
     return float(np.interp(at, x, y))
 
 
-def _cai_maker(case, target: Target, timeout_s: float):
-    """The cai2013-csr maker at the target's rates (to its largest strain for a curve), validated."""
+def _cai_maker(case, target: Target, timeout_s: float, workers: int = 1):
+    """The cai2013-csr maker at the target's rates (to its largest strain for a curve), validated.
+
+    ``workers``: rates run side by side (an evaluation given the cores of idle batch workers).
+    """
     from pavedem.workflows.cai2013 import CaiCsr
 
     maker = CaiCsr(
-        case=case, seeds=1, rates_1_s=tuple(target.values_for("rate_1_s")), progress=False, timeout_s=timeout_s
+        case=case,
+        seeds=1,
+        rates_1_s=tuple(target.values_for("rate_1_s")),
+        progress=False,
+        timeout_s=timeout_s,
+        workers=workers,
     )
     test = maker.validate()
     if target.form == "curve":
@@ -106,10 +114,10 @@ def check_target(study: str, case, target: Target) -> None:
             )
 
 
-def _cai(case, target: Target, run_dir: Path, timeout_s: float) -> list:
+def _cai(case, target: Target, run_dir: Path, timeout_s: float, workers: int = 1) -> list:
     from pavedem.yade_scripts.reader import read_csv
 
-    maker, test = _cai_maker(case, target, timeout_s)
+    maker, test = _cai_maker(case, target, timeout_s, workers)
     rates = tuple(target.values_for("rate_1_s"))
     strength = maker.strengths(test)[0]
     summary = maker.make(study_run(maker, "cai2013-csr", case, run_dir))
@@ -127,14 +135,14 @@ def _cai(case, target: Target, run_dir: Path, timeout_s: float) -> list:
     ]
 
 
-def _yi(case, target: Target, run_dir: Path, timeout_s: float) -> list:
+def _yi(case, target: Target, run_dir: Path, timeout_s: float, workers: int = 1) -> list:
     maker, _ = _yi_maker(case, target, timeout_s)
     summary = maker.make(study_run(maker, "yi2021-dynmod", case, run_dir))
     got = {(p["ageing"], float(p["frequency_hz"])): p for p in summary["points"]}
     return [got[(p.where["ageing"], p.where["frequency_hz"])][p.quantity] for p in target.points]
 
 
-def _dfos(case, target: Target, run_dir: Path, timeout_s: float) -> list:
+def _dfos(case, target: Target, run_dir: Path, timeout_s: float, workers: int = 1) -> list:
     """Condition I (no sensor) only: its load against roller travel is what a lab beam gives."""
     from pavedem.runs import new_run
     from pavedem.workflows.bending import bending_step, bending_test
@@ -165,6 +173,8 @@ def _dfos(case, target: Target, run_dir: Path, timeout_s: float) -> list:
     return values
 
 
+# (case, target, run_dir, timeout_s, workers) -> the simulated target values; ``workers`` serves only
+# cai2013-csr (its rates side by side): yi2021's frequencies and dfos's Condition I run one at a time
 STUDIES = {"cai2013-csr": _cai, "yi2021-dynmod": _yi, "dfos-4pb": _dfos}
 # where each study's run keeps its specimen step (relative to the seed's run directory)
 SPECIMEN_STEP = {"cai2013-csr": "seed-{seed}/specimen", "yi2021-dynmod": "specimen", "dfos-4pb": "specimen"}
@@ -214,7 +224,9 @@ def evaluate(doc: dict, run_dir) -> dict:
     ``doc``: ``study``, ``case`` (the base case dict), ``paths`` (calibrated case paths),
     ``values`` (``{"p0": value, ...}`` in the order of ``paths``), ``target`` (its JSON form),
     ``seeds`` (repeats with new specimens; the values are their mean), ``timeout_s`` and
-    optionally ``specimens`` (seed -> a finished specimen step to copy instead of building it).
+    optionally ``specimens`` (seed -> a finished specimen step to copy instead of building it) and
+    ``workers`` (engine steps of one seed side by side, where the study has several: cai2013-csr's
+    rates; not part of the run's input hash, it changes only the wall time).
     Each seed's run is a normal run directory ``run_dir/seed-<s>``.
     """
     from pavedem.config.case import Case
@@ -235,6 +247,7 @@ def evaluate(doc: dict, run_dir) -> dict:
             target,
             run_dir / f"seed-{seed}",
             float(doc.get("timeout_s", STEP_TIME_LIMIT_S)),
+            int(doc.get("workers", 1)),
         )
         per_seed.append([float(v) if v is not None and math.isfinite(v) else None for v in sim])
     mean = []

@@ -381,7 +381,10 @@ class CaiCsr:
         """One YADE step per (seed, strength, rate), ``workers`` at a time; results in the order of ``tasks``.
 
         Each step is its own single-threaded YADE process with its own seed, so running them
-        side by side changes nothing in the results, only the wall time.
+        side by side changes nothing in the results, only the wall time. Side by side the slowest
+        rates start first (a lower rate passes its laws more often: on the quick preset 1,201 s at
+        0.00005 against 411 s at 0.005 1/s), so that two workers end together rather than one
+        waiting on the last long rate.
         """
         bars = self.progress and self.workers == 1  # one progress bar at a time
 
@@ -395,7 +398,7 @@ class CaiCsr:
                 print(f"{name}: done ({wall or 0:.0f} s)", flush=True)
             return self._one(seed, strength, rate, test, read_csr(res.run_dir), wall or 0.0, solid)
 
-        return side_by_side(one, tasks, self.workers)
+        return side_by_side(one, tasks, self.workers, first=lambda task: task[2])  # lowest rate first
 
     @staticmethod
     def _one(seed, strength, rate, test, out, wall_s, solid_fraction) -> dict:

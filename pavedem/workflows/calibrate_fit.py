@@ -170,6 +170,11 @@ class CalibrationFit:
             name="calibration",
         )
         runs = expand_runs(base, design, RUN_ONE)
+        if not (self.scheduler or self.local_cluster) and len(runs) < self.workers:
+            # a batch smaller than the local workers (the start, a polish step) gives each run the
+            # idle cores for its own engine steps; after the hash: it changes only the wall time
+            for spec in runs:
+                spec.case["workers"] = self.workers // len(runs)
         report = run_batch(
             runs,
             RUN_ONE,

@@ -68,8 +68,12 @@ def yade_step(
     return run_job(step_dir, timeout_s=timeout_s, progress=progress)
 
 
-def side_by_side(fn, tasks: list, workers: int) -> list:
+def side_by_side(fn, tasks: list, workers: int, first=None) -> list:
     """``[fn(t) for t in tasks]``, ``workers`` tasks at a time in threads; results in the order of ``tasks``.
+
+    ``first`` (a sort key, optional): the tasks start in the order of ``sorted(tasks, key=first)``,
+    e.g. the longest first, so that the workers end together rather than one waiting on the last
+    long task; the results stay in the order of ``tasks``.
 
     Each task runs its own engine processes, so threads suffice. The main thread waits with a
     timeout, so that Ctrl-C and SIGTERM (which Python handles in the main thread only, and which
@@ -84,17 +88,20 @@ def side_by_side(fn, tasks: list, workers: int) -> list:
 
     if workers <= 1:
         return [fn(t) for t in tasks]
+    order = sorted(range(len(tasks)), key=lambda i: first(tasks[i])) if first else range(len(tasks))
     pool = ThreadPoolExecutor(max_workers=workers)
-    futures = []
+    futures = [None] * len(tasks)
     try:
-        futures += [pool.submit(fn, t) for t in tasks]
+        for i in order:
+            futures[i] = pool.submit(fn, tasks[i])
         pending = set(futures)
         while pending:
             pending = wait(pending, timeout=0.5, return_when=ALL_COMPLETED).not_done
     except BaseException:
         try:
             for fut in futures:
-                fut.cancel()
+                if fut is not None:  # None: not submitted when the interrupt came
+                    fut.cancel()
             kill_live_engines()
             pool.shutdown(wait=True, cancel_futures=True)
         finally:  # a second interrupt while winding up must not leave new engines refused
