@@ -38,19 +38,26 @@ def tiny_beam_overrides():
     return list(TINY_BEAM)
 
 
+def reproduce_tiny_dfos(root, out_id: str, overrides, *extra) -> tuple:
+    """``pavedem reproduce dfos-4pb`` of the tiny beam under ``root/dfos-4pb/out_id``: (args, (code, stdout, stderr))."""
+    from test_cli_contract import run_cli
+
+    args = ["reproduce", "dfos-4pb", "--root", str(root), "--out-id", out_id, *extra]
+    for item in overrides:
+        args += ["--set", item]
+    return args, run_cli(args)
+
+
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory, tiny_beam_overrides):
     """The tiny dfos-4pb study, once per session through the command line with --json.
 
     Shared by its workflow tests (test_dfos_workflow) and the CLI contract tests (stdout, strict files).
     """
-    from test_cli_contract import run_cli
-
     root = tmp_path_factory.mktemp("dfos")
-    args = ["reproduce", "dfos-4pb", "--root", str(root), "--out-id", "tiny", "--timeout-h", "0.5", "--json"]
-    for item in tiny_beam_overrides:
-        args += ["--set", item]
-    code, stdout, stderr = run_cli(args)
+    args, (code, stdout, stderr) = reproduce_tiny_dfos(
+        root, "tiny", tiny_beam_overrides, "--timeout-h", "0.5", "--json"
+    )
     assert code == 0, stderr
     run_dir = root / "dfos-4pb" / "tiny"
     (run_dir.parent / "tiny.stdout").write_text(stdout)

@@ -63,13 +63,10 @@ def test_resume_of_a_finished_run_skips_every_step(tiny_run, capsys):
 def test_workers_run_the_conditions_side_by_side_with_the_same_results(tiny_run, tmp_path, tiny_beam_overrides):
     """--workers 2: both specimens, then Condition I and II at once; each is its own single-threaded
     YADE process with its own seed, so the stages and the coefficient are the serial run's bit for bit."""
-    from test_cli_contract import run_cli
+    from conftest import reproduce_tiny_dfos
 
     serial_dir, _ = tiny_run
-    args = ["reproduce", "dfos-4pb", "--root", str(tmp_path), "--out-id", "w2", "--workers", "2", "--no-progress"]
-    for item in tiny_beam_overrides:
-        args += ["--set", item]
-    code, _, stderr = run_cli(args)
+    _, (code, _, stderr) = reproduce_tiny_dfos(tmp_path, "w2", tiny_beam_overrides, "--workers", "2", "--no-progress")
     assert code == 0, stderr
     side_dir = tmp_path / "dfos-4pb" / "w2"
     manifest = json.loads((side_dir / "manifest.json").read_text())
