@@ -66,8 +66,11 @@ def test_workers_run_the_conditions_side_by_side_with_the_same_results(tiny_run,
     from conftest import reproduce_tiny_dfos
 
     serial_dir, _ = tiny_run
-    _, (code, _, stderr) = reproduce_tiny_dfos(tmp_path, "w2", tiny_beam_overrides, "--workers", "2", "--no-progress")
+    _, (code, stdout, stderr) = reproduce_tiny_dfos(tmp_path, "w2", tiny_beam_overrides, "--workers", "2", "--json")
     assert code == 0, stderr
+    # progress on: the bars and each step's line go to stderr, stdout is the JSON document alone
+    assert json.loads(stdout)["correction_coefficient"]
+    assert "seed-1/span-50mm/condition-I: done" in stderr and "seed-1/span-50mm/condition-II: done" in stderr
     side_dir = tmp_path / "dfos-4pb" / "w2"
     manifest = json.loads((side_dir / "manifest.json").read_text())
     assert manifest["execution"]["workers"] == 2  # kept for `pavedem resume`

@@ -53,3 +53,27 @@ def test_a_failing_task_is_raised_after_the_others_have_ended():
     with pytest.raises(ValueError, match="bad task"):
         side_by_side(fn, ["ok1", "bad", "ok2"], 2, first=str)
     assert sorted(ended) == ["ok1", "ok2"]
+
+
+def test_steps_side_by_side_draw_their_bars_on_rows_of_their_own(capsys):
+    """Each worker thread's bars carry its run's name and a row of their own, and do not stay on
+    screen (two bars that left their last frame on one row would garble the terminal)."""
+    from pavedem.yade_scripts.runner import _Bar
+
+    def one(label):
+        bar = _Bar(enabled=True, label=label)  # made in the worker thread, as run_job does
+        bar.update({"kind": "progress", "stage": "load", "fraction": 0.5})
+        row, leave, desc = bar.row, bar.bar.leave, bar.bar.desc
+        time.sleep(0.1)  # both bars open at once
+        bar.update({"kind": "done"})
+        return row, leave, desc
+
+    out = side_by_side(one, ["seed-1/condition-I", "seed-1/condition-II"], 2)
+    assert sorted(r for r, _, _ in out) == [0, 1]
+    assert not any(leave for _, leave, _ in out)
+    assert [d for _, _, d in out] == ["seed-1/condition-I: load", "seed-1/condition-II: load"]
+    alone = _Bar(enabled=True, label="x")  # one run at a time: no row, the bar stays
+    alone.update({"kind": "progress", "stage": "load", "fraction": 0.5})
+    assert alone.row is None and alone.bar.leave and alone.bar.desc == "load"
+    alone.close()
+    capsys.readouterr()

@@ -15,7 +15,7 @@ from pavedem.analysis.compression import dilation_of, inertia_bound, peak_of, po
 from pavedem.config.validation import CaseInputError, StrictModel, SummaryModel, repeated_tags, validate_model
 from pavedem.errors import InputError, OutputUnreadableError
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
-from pavedem.workflows.steps import STEP_TIME_LIMIT_S, side_by_side, yade_step
+from pavedem.workflows.steps import STEP_TIME_LIMIT_S, side_by_side, step_done, yade_step
 from pavedem.yade_scripts.reader import job_wall_s, read_csv, read_json
 from pavedem.yade_scripts.runtime.jobs.uniaxial_csr import DEFAULTS as CSR_DEFAULTS
 from pavedem.yade_scripts.runtime.laws.engine import DEFAULT_VISC_EPS
@@ -386,16 +386,17 @@ class CaiCsr:
         0.00005 against 411 s at 0.005 1/s), so that two workers end together rather than one
         waiting on the last long rate.
         """
-        bars = self.progress and self.workers == 1  # one progress bar at a time
 
         def one(task):
             seed, strength, rate, spec_dir, solid = task
             name = f"seed-{seed}/{strength}/rate-{rate:g}"
             params = csr_params(self.case, test, rate, strength, spec_dir / "bodies.npz")
-            res = yade_step(run.path, name, "uniaxial_csr", params, seed=seed, timeout_s=self.timeout_s, progress=bars)
+            res = yade_step(
+                run.path, name, "uniaxial_csr", params, seed=seed, timeout_s=self.timeout_s, progress=self.progress
+            )
             wall = job_wall_s(res.records)
-            if self.progress and not bars:
-                print(f"{name}: done ({wall or 0:.0f} s)", flush=True)
+            if self.progress and self.workers > 1:
+                step_done(name, wall)
             return self._one(seed, strength, rate, test, read_csr(res.run_dir), wall or 0.0, solid)
 
         return side_by_side(one, tasks, self.workers, first=lambda task: task[2])  # lowest rate first

@@ -12,7 +12,7 @@ from pavedem.config.validation import SummaryModel, repeated_tags
 from pavedem.errors import InputError
 from pavedem.workflows.bending import bending_params, bending_step, bending_test, roller_friction, step_beam_modulus_pa
 from pavedem.workflows.specimen import specimen_inputs, specimen_step
-from pavedem.workflows.steps import STEP_TIME_LIMIT_S, side_by_side
+from pavedem.workflows.steps import STEP_TIME_LIMIT_S, side_by_side, step_done
 
 __all__ = [
     "DfosFourPointBending",
@@ -257,7 +257,7 @@ class DfosFourPointBending:
         Returns one :func:`pair_result` per (seed, span), seeds then spans in order. A step that
         finished before (a resumed run) is skipped by ``yade_step``.
         """
-        bars = self.progress and self.workers == 1  # one progress bar at a time
+        bars = self.progress  # side by side, each worker's bars on a row of their own
         seeds = [self.case.seed + k for k in range(self.seeds)]
 
         def specimen(task):
@@ -277,8 +277,8 @@ class DfosFourPointBending:
             else:
                 params = bending_params(case_ii, test, bodies, sensor=sensor_job_params(case_ii))
             out = bending_step(run.path, name, params, seed, bars, self.timeout_s)
-            if self.progress and not bars:
-                print(f"{name}: done ({out['wall_s']:.0f} s)", flush=True)
+            if self.progress and self.workers > 1:
+                step_done(name, out["wall_s"])
             return out
 
         tasks = [(seed, span, test, cond) for seed in seeds for span, test in tests for cond in ("I", "II")]

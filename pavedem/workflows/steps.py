@@ -12,7 +12,7 @@ from pavedem.yade_scripts.runtime.checkpoint import latest_checkpoint
 from pavedem.yade_scripts.runtime.files import json_dumps
 from pavedem.yade_scripts.writer import JOB_NAME, write_job
 
-__all__ = ["yade_step", "step_finished", "STEP_TIME_LIMIT_S", "execution_option", "side_by_side"]
+__all__ = ["yade_step", "step_finished", "STEP_TIME_LIMIT_S", "execution_option", "side_by_side", "step_done"]
 
 # default time limit of one engine step of a study (the paper presets take up to about an hour a step)
 STEP_TIME_LIMIT_S = 6 * 3600.0
@@ -68,6 +68,18 @@ def yade_step(
     return run_job(step_dir, timeout_s=timeout_s, progress=progress)
 
 
+def step_done(name: str, wall_s: float | None) -> None:
+    """``NAME: done (N s)`` on stderr above the progress bars of steps running side by side.
+
+    On stderr as the bars (stdout carries a command's summary or, with ``--json``, its JSON alone).
+    """
+    import sys
+
+    from tqdm import tqdm
+
+    tqdm.write(f"{name}: done ({wall_s or 0:.0f} s)", file=sys.stderr)
+
+
 def side_by_side(fn, tasks: list, workers: int, first=None) -> list:
     """``[fn(t) for t in tasks]``, ``workers`` tasks at a time in threads; results in the order of ``tasks``.
 
@@ -82,14 +94,17 @@ def side_by_side(fn, tasks: list, workers: int, first=None) -> list:
     fails does not stop the others (their steps finish and a resume skips them); the first
     failure in task order is raised once all have ended, as ``map`` would.
     """
+    import itertools
     from concurrent.futures import ALL_COMPLETED, ThreadPoolExecutor, wait
 
     from pavedem.engines import allow_new_engines, kill_live_engines
+    from pavedem.yade_scripts.runner import set_bar_row
 
     if workers <= 1:
         return [fn(t) for t in tasks]
     order = sorted(range(len(tasks)), key=lambda i: first(tasks[i])) if first else range(len(tasks))
-    pool = ThreadPoolExecutor(max_workers=workers)
+    rows = itertools.count()  # each worker thread draws its engine runs' progress bars on a row of its own
+    pool = ThreadPoolExecutor(max_workers=workers, initializer=lambda: set_bar_row(next(rows)))
     futures = [None] * len(tasks)
     try:
         for i in order:

@@ -29,6 +29,7 @@ __all__ = [
     "yade_threads",
     "set_yade_threads",
     "threads_scope",
+    "set_bar_row",
 ]
 
 LOG_NAME = "engine.log"
@@ -115,13 +116,32 @@ def log_tail(run_dir, lines: int = 40) -> str:
     return "\n".join(path.read_text(errors="replace").splitlines()[-lines:])
 
 
-class _Bar:
-    """A tqdm bar per stage, fed by progress records (silent when disabled)."""
+_BAR_ROW = threading.local()
 
-    def __init__(self, enabled: bool):
+
+def set_bar_row(row: int | None) -> None:
+    """The terminal row of the progress bars of the engine runs this thread starts.
+
+    None (the default): one run at a time, its bars left on screen stage after stage. A row:
+    runs side by side (``pavedem.workflows.steps.side_by_side``), each thread's bar on its own
+    row, named by its run directory and cleared when its stage ends.
+    """
+    _BAR_ROW.row = row
+
+
+class _Bar:
+    """A tqdm bar per stage, fed by progress records (silent when disabled).
+
+    Created in the thread that starts the run (its bar row, :func:`set_bar_row`), fed by the
+    thread that reads the engine's output.
+    """
+
+    def __init__(self, enabled: bool, label: str = ""):
         self.enabled = enabled
         self.bar = None
         self.stage = None
+        self.row = getattr(_BAR_ROW, "row", None)
+        self.label = label
 
     def update(self, rec: dict) -> None:
         if not self.enabled:
@@ -132,11 +152,13 @@ class _Bar:
             if rec.get("stage") != self.stage or self.bar is None:
                 self.close()
                 self.stage = rec.get("stage")
+                alone = self.row is None
                 self.bar = tqdm(
                     total=1000,
-                    desc=str(self.stage),
+                    desc=str(self.stage) if alone else f"{self.label}: {self.stage}",
                     unit="‰",
-                    leave=True,
+                    leave=alone,
+                    position=self.row,
                     bar_format="{desc:<22} {bar} {percentage:3.0f}% {elapsed}<{remaining} {postfix}",
                 )
             self.bar.n = int(1000 * float(rec.get("fraction", 0)))
@@ -179,7 +201,7 @@ def run_job(
     env.pop("PYTHONHOME", None)
     t0 = time.time()
     records: list = []
-    bar = _Bar(progress)
+    bar = _Bar(progress, label="/".join(run_dir.parts[-2:]))
     killed_on_purpose = threading.Event()
     with open(run_dir / LOG_NAME, "a", buffering=1) as log, open(run_dir / RECORDS_NAME, "a") as rec_file:
         proc = popen_engine(
