@@ -30,7 +30,7 @@ def test_the_first_key_sets_the_start_order_and_the_results_keep_the_task_order(
     cost = {"fast": 1, "mid": 2, "slow": 3}
     out = side_by_side(fn, tasks, 2, first=lambda t: -cost[t[0]])  # longest first
     assert out == ["FAST", "MID", "SLOW"]
-    assert started[:2] == ["slow", "mid"] and started[2] == "fast"
+    assert set(started[:2]) == {"slow", "mid"} and started[2] == "fast"  # the two threads race to log
 
 
 def test_without_a_key_tasks_start_in_their_own_order():

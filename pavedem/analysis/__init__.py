@@ -1,4 +1,5 @@
-"""Post-processing: designs (`designs`), ANOVA and range analysis (`orthogonal`), fits and DFOS calibration (`calibration`)."""
+"""Post-processing: designs (`designs`), ANOVA and range analysis (`orthogonal`), fits and DFOS calibration
+(`calibration`), compression-curve measures (`compression`)."""
 
 # Submodules are imported where used: `designs` needs only numpy, the others pandas and scipy.
-__all__ = ["designs", "galois", "orthogonal", "calibration", "tables", "atomic"]
+__all__ = ["designs", "galois", "orthogonal", "calibration", "tables", "atomic", "compression"]

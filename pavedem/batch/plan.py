@@ -33,7 +33,9 @@ class RunSpec:
         Factor (case key) -> value of this run, for the results table.
     seed : int or None
     input_hash : str
-        SHA-256 of ``{"run_one": ..., "case": ...}``: the same inputs give the same hash.
+        SHA-256 of ``{"run_one": ..., "case": ...}``: the same inputs give the same hash. A caller
+        may add to ``case`` afterwards what changes only how the run is made, never its results
+        (a calibration's ``workers``), so that a rerun with other settings still skips it.
     """
 
     name: str

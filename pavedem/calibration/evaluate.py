@@ -41,7 +41,7 @@ def study_run(maker, kind: str, case, run_dir: Path):
             }
         )
     run = new_run(kind, "", inputs, case.seed, root=run_dir.parent, run_id=run_dir.name, exist_ok=True)
-    run.update(execution={"timeout_s": maker.timeout_s})
+    run.update(execution={"timeout_s": maker.timeout_s, "workers": getattr(maker, "workers", 1)})
     return run
 
 

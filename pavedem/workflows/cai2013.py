@@ -333,7 +333,7 @@ class CaiCsr:
         from pavedem.cli.study_options import check_seeds
 
         check_seeds(self.case.seed, self.seeds)
-        if self.workers < 1:
+        if not isinstance(self.workers, int) or isinstance(self.workers, bool) or self.workers < 1:
             raise InputError("--workers", self.workers, "an integer >= 1")
         if self.strength is not None and self.strength not in STRENGTHS + ("both",):
             raise InputError("--strength", self.strength, "normal, weibull or both")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -171,10 +172,12 @@ class CalibrationFit:
         )
         runs = expand_runs(base, design, RUN_ONE)
         if not (self.scheduler or self.local_cluster) and len(runs) < self.workers:
-            # a batch smaller than the local workers (the start, a polish step) gives each run the
-            # idle cores for its own engine steps; after the hash: it changes only the wall time
-            for spec in runs:
-                spec.case["workers"] = self.workers // len(runs)
+            # a batch smaller than the local workers (the start, a polish step) shares the idle cores
+            # among its runs for their own engine steps; not in the input hash (only the wall time changes)
+            n, extra = divmod(self.workers, len(runs))
+            runs = [
+                dataclasses.replace(spec, case={**spec.case, "workers": n + (i < extra)}) for i, spec in enumerate(runs)
+            ]
         report = run_batch(
             runs,
             RUN_ONE,

@@ -83,7 +83,7 @@ def step_done(name: str, wall_s: float | None) -> None:
 def side_by_side(fn, tasks: list, workers: int, first=None) -> list:
     """``[fn(t) for t in tasks]``, ``workers`` tasks at a time in threads; results in the order of ``tasks``.
 
-    ``first`` (a sort key, optional): the tasks start in the order of ``sorted(tasks, key=first)``,
+    ``first`` (a sort key, optional): with ``workers > 1`` the tasks start in the order of ``sorted(tasks, key=first)``,
     e.g. the longest first, so that the workers end together rather than one waiting on the last
     long task; the results stay in the order of ``tasks``.
 
