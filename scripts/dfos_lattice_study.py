@@ -5,7 +5,7 @@ ball radius changed, so that only the discretisation moves; several seeds each. 
 ``pavedem.api.reproduce`` into ``ROOT/dfos-4pb/lattice-LABEL`` and are resumable (a rerun of
 the same command continues; a run cut off mid-way also continues with ``pavedem resume``).
 
-    python scripts/dfos_lattice_study.py run cubic-4mm fcc-4mm --seeds 3
+    python scripts/dfos_lattice_study.py run cubic-4mm fcc-4mm --seeds 3 --workers 2
     python scripts/dfos_lattice_study.py report --out docs/results/dfos-4pb-lattice
 
 The report collects the finished runs: per seed the coefficient, the beams' effective moduli and
@@ -44,7 +44,7 @@ def overrides(label: str) -> list[str]:
     return out
 
 
-def run(labels, seeds: int, root: Path, threads: int) -> None:
+def run(labels, seeds: int, root: Path, threads: int, workers: int = 1) -> None:
     import pavedem
 
     for label in labels:
@@ -58,6 +58,7 @@ def run(labels, seeds: int, root: Path, threads: int) -> None:
             resume_ok=True,
             progress=False,
             threads=threads,
+            workers=workers,
         )
         print(label, summary["run_dir"], summary["correction_coefficient"]["through_origin"], flush=True)
 
@@ -307,12 +308,13 @@ def main(argv=None) -> int:
     r.add_argument("--seeds", type=int, default=3)
     r.add_argument("--root", type=Path, default=Path("runs"))
     r.add_argument("--threads", type=int, default=1)
+    r.add_argument("--workers", type=int, default=1, help="engine steps side by side (dfos-4pb --workers)")
     q = sub.add_parser("report", help="collect the finished configurations")
     q.add_argument("--root", type=Path, default=Path("runs"))
     q.add_argument("--out", type=Path, default=Path("docs/results/dfos-4pb-lattice"))
     args = p.parse_args(argv)
     if args.command == "run":
-        run(args.labels, args.seeds, args.root, args.threads)
+        run(args.labels, args.seeds, args.root, args.threads, args.workers)
         return 0
     return report(args.root, args.out)
 
