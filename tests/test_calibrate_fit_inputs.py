@@ -241,3 +241,29 @@ def test_stop_within_outside_0_100_is_refused(value, tmp_path, capsys):
     args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"--stop-within={value}"]
     assert main(["calibrate", "fit", "yi2021-dynmod", *args, "--out", str(tmp_path / "o")]) == 2
     assert "--stop-within" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("value", ["0", "0.6", "-0.1"])
+def test_fd_step_outside_its_range_is_refused(value, tmp_path, capsys):
+    from pavedem.cli import main
+
+    target = _csv(tmp_path, "frequency_hz,dynamic_modulus_pa\n10,7e9\n")
+    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"--fd-step={value}"]
+    assert main(["calibrate", "fit", "yi2021-dynmod", *args, "--out", str(tmp_path / "o")]) == 2
+    assert "--fd-step" in capsys.readouterr().err and not (tmp_path / "o").exists()
+
+
+def test_the_polish_step_is_the_studys_unless_given_and_not_part_of_the_inputs(yi_case):
+    """cai2013-csr's peaks are noisy (about 3 % between runs a hair apart): its default step is larger."""
+    from pavedem.calibration.search import FD_STEP, STUDY_FD_STEP
+    from pavedem.calibration.targets import Target, TargetPoint
+    from pavedem.workflows.calibrate_fit import CalibrationFit
+
+    case = load_case("yi2021-dynmod")
+    target = Target("yi2021-dynmod", "dynmod", (TargetPoint("dynamic_modulus_pa", 7e9, 1.0, {"frequency_hz": 10.0}),))
+    kw = {"case": case, "target": target, "params": parse_params(f"{YI_KM}=4e9:2.5e10:log", yi_case)}
+    fit = CalibrationFit(study="yi2021-dynmod", **kw)
+    assert fit.polish_fd_step() == FD_STEP == 0.03
+    assert CalibrationFit(study="cai2013-csr", **kw).polish_fd_step() == STUDY_FD_STEP["cai2013-csr"] == 0.1
+    other = CalibrationFit(study="yi2021-dynmod", fd_step=0.2, **kw)
+    assert other.polish_fd_step() == 0.2 and other.inputs() == fit.inputs()

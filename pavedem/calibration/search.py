@@ -31,9 +31,24 @@ import numpy as np
 from pavedem.calibration.space import from_unit
 from pavedem.calibration.targets import objective_parts, residuals
 
-__all__ = ["Search", "BudgetExhausted", "TargetReached", "open_study", "polish_start", "local_sensitivity", "FD_STEP"]
+__all__ = [
+    "Search",
+    "BudgetExhausted",
+    "TargetReached",
+    "open_study",
+    "polish_start",
+    "local_sensitivity",
+    "FD_STEP",
+    "STUDY_FD_STEP",
+]
 
 FD_STEP = 0.03  # forward-difference step of the polish, in unit coordinates (3 % of each range)
+# A study whose DEM result is chaotic in its inputs needs a step whose effect stands above that
+# noise. cai2013-csr (quick): two runs with the same strengths at 0.005 1/s but for a 0.03 N shift
+# of the mean (trials 2 and 6 of docs/results/calibrate-fit-cai2013-quick) peaked 3.4 % apart, and
+# a 3 % step of the mean strength (2.7 N) moved that peak by +1.0 % where +7 % was due: the polish's
+# first step went the wrong way. A 10 % step (9 N, about +25 % of the peak) stands well above it.
+STUDY_FD_STEP = {"cai2013-csr": 0.1}
 PENALTY = 10.0  # residual of a failed run (a relative error of 1000 %)
 
 
@@ -91,6 +106,7 @@ class Search:
     cache: dict = field(default_factory=dict)
     stop_within: float | None = None
     reached: int | None = None  # number of the first trial within stop_within
+    fd_step: float = FD_STEP  # the polish's forward-difference step, a fraction of each parameter's range
 
     def __post_init__(self):
         for t in self.study.trials:
@@ -229,7 +245,8 @@ class Search:
 
         def jac(u):
             u = np.clip(np.asarray(u, float), 0, 1)
-            steps = [FD_STEP if u[i] + FD_STEP <= 1 else -FD_STEP for i in range(k)]
+            h = self.fd_step
+            steps = [h if u[i] + h <= 1 else -h for i in range(k)]
             pts = [u + steps[i] * np.eye(k)[i] for i in range(k)]
             r0 = fun(u)
             rs = self.evaluate(pts, "polish")

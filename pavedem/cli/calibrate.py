@@ -128,6 +128,7 @@ def _fit(args) -> int:
         screen=args.screen,
         explore=args.explore,
         stop_within=None if args.stop_within is None else args.stop_within / 100,
+        fd_step=args.fd_step,
         sampler_seed=args.sampler_seed,
         progress=not (args.json or args.no_progress),
     )
@@ -289,6 +290,13 @@ def register(sub) -> None:
         metavar="PCT",
         help="stop at the first evaluation within PCT %% of the lab at every target point (the case's own "
         "values are evaluated first when inside the box); default: spend the budget",
+    )
+    f.add_argument(
+        "--fd-step",
+        type=float,
+        metavar="X",
+        help="the polish's finite-difference step, a fraction of each parameter's range (default 0.1 for "
+        "cai2013-csr, whose peaks carry about 3 %% run-to-run noise, 0.03 otherwise)",
     )
     f.add_argument("--seeds", type=int, default=1, help="specimens per evaluation, results averaged (default 1)")
     f.add_argument(

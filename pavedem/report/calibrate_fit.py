@@ -162,6 +162,7 @@ def write_fit_outputs(run, fit, result: dict, wall_s: float) -> dict:
         "failed_evaluations": int((frame["state"] == "FAIL").sum()) if len(frame) else 0,
         "explore_trials": fit.n_explore(),
         "polish": {k: v for k, v in polish.items() if k != "jacobian"},
+        "polish_fd_step": fit.polish_fd_step(),
         "stop_within_pct": None if fit.stop_within is None else round(100 * fit.stop_within, 9),
         "reached_trial": search.reached,
         "seeds": fit.seeds,
@@ -224,13 +225,18 @@ def _search_line(s: dict) -> str:
             f"**Search**: stopped at trial {s['reached_trial']}, the first evaluation within {s['stop_within_pct']:g} % "
             f"of the lab at every target point (`--stop-within`; the case's own values go first when inside "
             f"the bounds), after {s['evaluations']} evaluation(s) of up to {s['explore_trials']} TPE trials and "
-            "the least-squares polish."
+            f"the least-squares polish (finite-difference step {_fd(s)} of each parameter's range)."
         )
     return (
         f"**Search**: {s['explore_trials']} TPE trials (optuna; the case's own values first when inside the "
-        f"bounds), then SciPy least squares (trf) with a batched finite-difference Jacobian: "
-        f"{s['polish']['stopped']} ({s['polish']['message']})."
+        f"bounds), then SciPy least squares (trf) with a batched finite-difference Jacobian (step {_fd(s)} of "
+        f"each parameter's range): {s['polish']['stopped']} ({s['polish']['message']})."
     )
+
+
+def _fd(s: dict) -> str:
+    step = s.get("polish_fd_step")
+    return "n/a" if step is None else f"{100 * step:g} %"
 
 
 def _report(fit, s: dict) -> str:

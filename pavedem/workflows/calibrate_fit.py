@@ -46,6 +46,11 @@ class CalibrationFit:
     stop_within : float or None
         Stop at the first evaluation within this fraction of the lab at every target point
         (a stopping rule like the budget: not part of the calibration's inputs).
+    fd_step : float or None
+        The polish's forward-difference step as a fraction of each parameter's range (default
+        the study's, ``pavedem.calibration.search.STUDY_FD_STEP``, else 0.03). A setting of the
+        search like the budget: not part of the inputs, so a rerun with another step continues
+        from the stored trials (every one a valid evaluation).
     """
 
     case: object
@@ -61,6 +66,7 @@ class CalibrationFit:
     screen: bool = False
     explore: int | None = None
     stop_within: float | None = None
+    fd_step: float | None = None
     sampler_seed: int = 0
     progress: bool = True
     name: str = "calibrate-fit"
@@ -101,6 +107,8 @@ class CalibrationFit:
             raise InputError(
                 "--stop-within", round(100 * self.stop_within, 9), "a tolerance in percent, above 0 and below 100"
             )
+        if self.fd_step is not None and not (0 < self.fd_step <= 0.5):
+            raise InputError("--fd-step", self.fd_step, "a fraction of each parameter's range, above 0 and at most 0.5")
         if self.stop_within is not None and self.screen:
             raise InputError(
                 "--stop-within", round(100 * self.stop_within, 9), "no --stop-within with --screen (no fit)"
@@ -118,6 +126,12 @@ class CalibrationFit:
             corner_case = validate_model(Case, apply_params(base, values), name)
             get_study(self.study).check_case(corner_case.model_copy(update={"name": name}))
         return base
+
+    def polish_fd_step(self) -> float:
+        """The forward-difference step of the polish: ``fd_step``, else the study's, else ``FD_STEP``."""
+        from pavedem.calibration.search import FD_STEP, STUDY_FD_STEP
+
+        return self.fd_step if self.fd_step is not None else STUDY_FD_STEP.get(self.study, FD_STEP)
 
     def n_explore(self) -> int:
         return self.explore or max(len(self.params) + 2, self.budget // 4)
@@ -233,6 +247,7 @@ class CalibrationFit:
                 self.budget,
                 log,
                 stop_within=self.stop_within,
+                fd_step=self.polish_fd_step(),
             )
             before = search.n_trials()
             log(
