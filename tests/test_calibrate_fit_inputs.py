@@ -233,24 +233,18 @@ def test_stop_within_picks_the_best_case_among_trials_that_meet_it(tmp_path):
     assert Search(study, (), target, "relative", None, budget=10, log=lambda s: None).best().number == 0
 
 
-@pytest.mark.parametrize("value", ["0", "100", "-5"])
-def test_stop_within_outside_0_100_is_refused(value, tmp_path, capsys):
+@pytest.mark.parametrize(
+    "flag, value",
+    [("--stop-within", "0"), ("--stop-within", "100"), ("--stop-within", "-5")]
+    + [("--fd-step", "0"), ("--fd-step", "0.6"), ("--fd-step", "-0.1")],
+)
+def test_search_settings_outside_their_range_are_refused(flag, value, tmp_path, capsys):
     from pavedem.cli import main
 
     target = _csv(tmp_path, "frequency_hz,dynamic_modulus_pa\n10,7e9\n")
-    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"--stop-within={value}"]
+    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"{flag}={value}"]
     assert main(["calibrate", "fit", "yi2021-dynmod", *args, "--out", str(tmp_path / "o")]) == 2
-    assert "--stop-within" in capsys.readouterr().err and not (tmp_path / "o").exists()
-
-
-@pytest.mark.parametrize("value", ["0", "0.6", "-0.1"])
-def test_fd_step_outside_its_range_is_refused(value, tmp_path, capsys):
-    from pavedem.cli import main
-
-    target = _csv(tmp_path, "frequency_hz,dynamic_modulus_pa\n10,7e9\n")
-    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"--fd-step={value}"]
-    assert main(["calibrate", "fit", "yi2021-dynmod", *args, "--out", str(tmp_path / "o")]) == 2
-    assert "--fd-step" in capsys.readouterr().err and not (tmp_path / "o").exists()
+    assert flag in capsys.readouterr().err and not (tmp_path / "o").exists()
 
 
 def test_the_polish_step_is_the_studys_unless_given_and_not_part_of_the_inputs(yi_case):
