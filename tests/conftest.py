@@ -56,7 +56,7 @@ def tiny_run(tmp_path_factory, tiny_beam_overrides):
     """
     root = tmp_path_factory.mktemp("dfos")
     args, (code, stdout, stderr) = reproduce_tiny_dfos(
-        root, "tiny", tiny_beam_overrides, "--timeout-h", "0.5", "--json"
+        root, "tiny", tiny_beam_overrides, "--timeout-h", "0.5", "--workers", "1", "--json"
     )
     assert code == 0, stderr
     run_dir = root / "dfos-4pb" / "tiny"

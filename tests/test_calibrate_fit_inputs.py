@@ -234,15 +234,16 @@ def test_stop_within_picks_the_best_case_among_trials_that_meet_it(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "flag, value",
-    [("--stop-within", "0"), ("--stop-within", "100"), ("--stop-within", "-5")]
-    + [("--fd-step", "0"), ("--fd-step", "0.6"), ("--fd-step", "-0.1")],
+    "flag, value, extra",
+    [("--stop-within", "0", ()), ("--stop-within", "100", ()), ("--stop-within", "-5", ())]
+    + [("--fd-step", "0", ()), ("--fd-step", "0.6", ()), ("--fd-step", "-0.1", ())]
+    + [("--fd-step", "0.1", ("--screen",))],  # no polish to take it
 )
-def test_search_settings_outside_their_range_are_refused(flag, value, tmp_path, capsys):
+def test_search_settings_outside_their_range_are_refused(flag, value, extra, tmp_path, capsys):
     from pavedem.cli import main
 
     target = _csv(tmp_path, "frequency_hz,dynamic_modulus_pa\n10,7e9\n")
-    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"{flag}={value}"]
+    args = ["--target", str(target), f"--params={YI_KM}=4e9:2.5e10:log", f"{flag}={value}", *extra]
     assert main(["calibrate", "fit", "yi2021-dynmod", *args, "--out", str(tmp_path / "o")]) == 2
     assert flag in capsys.readouterr().err and not (tmp_path / "o").exists()
 

@@ -202,3 +202,19 @@ def test_bending_defaults_have_one_copy():
     assert all(a == b for a, b in pairs), pairs
     # the values the study used (issue 15 found 0.05 / 0.3 / 0.020 in the driver, 0.02 / 0.7 / 0.03 in the job)
     assert (t.speed_m_s, t.damping, t.profile_window_m) == (0.05, 0.3, 0.020)
+
+
+def test_conditions_run_side_by_side_by_default_on_two_cores():
+    """The main job's default: Condition I and II at once where the machine has two cores (one where
+    it has one); --workers says otherwise and `pavedem resume` keeps what ran."""
+    import os
+
+    from pavedem.api import study_options
+    from pavedem.workflows.registry import get_study
+
+    study, case = get_study("dfos-4pb"), load_case("dfos-4pb")
+    default = DfosFourPointBending.from_args(case, study_options(study))
+    assert default.workers == min(2, os.cpu_count() or 1)
+    assert DfosFourPointBending.from_args(case, study_options(study, workers=1)).workers == 1
+    again = DfosFourPointBending.from_inputs(case, default.inputs(), execution=default.execution())
+    assert again.workers == default.workers

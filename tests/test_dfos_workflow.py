@@ -61,8 +61,9 @@ def test_resume_of_a_finished_run_skips_every_step(tiny_run, capsys):
 
 
 def test_workers_run_the_conditions_side_by_side_with_the_same_results(tiny_run, tmp_path, tiny_beam_overrides):
-    """--workers 2: both specimens, then Condition I and II at once; each is its own single-threaded
-    YADE process with its own seed, so the stages and the coefficient are the serial run's bit for bit."""
+    """--workers 2 (the default on two cores): both specimens, then Condition I and II at once; each is
+    its own single-threaded YADE process with its own seed, so the stages and the coefficient are the
+    serial run's (``tiny_run``, --workers 1) bit for bit."""
     from conftest import reproduce_tiny_dfos
 
     serial_dir, _ = tiny_run

@@ -43,11 +43,13 @@ __all__ = [
 ]
 
 FD_STEP = 0.03  # forward-difference step of the polish, in unit coordinates (3 % of each range)
-# A study whose DEM result is chaotic in its inputs needs a step whose effect stands above that
-# noise. cai2013-csr (quick): two runs with the same strengths at 0.005 1/s but for a 0.03 N shift
-# of the mean (trials 2 and 6 of docs/results/calibrate-fit-cai2013-quick) peaked 3.4 % apart, and
-# a 3 % step of the mean strength (2.7 N) moved that peak by +1.0 % where +7 % was due: the polish's
-# first step went the wrong way. A 10 % step (9 N, about +25 % of the peak) stands well above it.
+# A study whose DEM result is chaotic in its inputs (each run reproducible, but a hair's change of an
+# input moves it by a few per cent) needs a step whose effect stands above that scatter.
+# cai2013-csr (quick; trials of docs/results/calibrate-fit-cai2013-quick): two runs with the same
+# strengths at 0.005 1/s but for a 0.03 N shift of the mean (trials 2 and 6) peaked 3.4 % apart, and a
+# 3 % step of the mean strength (2.7 N) moved that peak +1.0 % where the slope measured later
+# (0.10 MPa/N) gives about +5 %: the polish's first steps went the wrong way. A 10 % step (9 N)
+# moved it +10 to +16 % (trials 11, 14, 17, 20) and the polish converged.
 STUDY_FD_STEP = {"cai2013-csr": 0.1}
 PENALTY = 10.0  # residual of a failed run (a relative error of 1000 %)
 
@@ -162,6 +164,7 @@ class Search:
                 "error": rec.get("error"),
                 "max_abs_error": parts["max_abs_error"],
                 "wall_s": rec.get("wall_s"),
+                "fd_step": self.fd_step if phase == "polish" else None,
             }
             for k, v in attrs.items():
                 t.set_user_attr(k, v)

@@ -296,7 +296,7 @@ def register(sub) -> None:
         type=float,
         metavar="X",
         help="the polish's finite-difference step, a fraction of each parameter's range (default 0.1 for "
-        "cai2013-csr, whose peaks carry about 3 %% run-to-run noise, 0.03 otherwise)",
+        "cai2013-csr, whose peaks move by about 3 %% with a hair's change of an input, 0.03 otherwise)",
     )
     f.add_argument("--seeds", type=int, default=1, help="specimens per evaluation, results averaged (default 1)")
     f.add_argument(

@@ -163,6 +163,11 @@ def write_fit_outputs(run, fit, result: dict, wall_s: float) -> dict:
         "explore_trials": fit.n_explore(),
         "polish": {k: v for k, v in polish.items() if k != "jacobian"},
         "polish_fd_step": fit.polish_fd_step(),
+        # the steps the polish trials ran with (None: a trial stored before the step was recorded)
+        "polish_fd_steps_used": sorted(
+            {t.user_attrs.get("fd_step") for t in search.study.trials if t.user_attrs.get("phase") == "polish"},
+            key=lambda x: (x is None, x or 0.0),
+        ),
         "stop_within_pct": None if fit.stop_within is None else round(100 * fit.stop_within, 9),
         "reached_trial": search.reached,
         "seeds": fit.seeds,
@@ -224,11 +229,11 @@ def _search_line(s: dict) -> str:
         return (
             f"**Search**: stopped at trial {s['reached_trial']}, the first evaluation within {s['stop_within_pct']:g} % "
             f"of the lab at every target point (`--stop-within`; the case's own values go first when inside "
-            f"the bounds), after {s['evaluations']} evaluation(s) of up to {s['explore_trials']} TPE trials and "
+            f"the bounds), after {s['evaluations']} evaluation(s): the start and TPE trials up to {s['explore_trials']}, then "
             f"the least-squares polish (finite-difference step {_fd(s)} of each parameter's range)."
         )
     return (
-        f"**Search**: {s['explore_trials']} TPE trials (optuna; the case's own values first when inside the "
+        f"**Search**: the start and TPE trials up to {s['explore_trials']} evaluations (optuna; the case's own values first when inside the "
         f"bounds), then SciPy least squares (trf) with a batched finite-difference Jacobian (step {_fd(s)} of "
         f"each parameter's range): {s['polish']['stopped']} ({s['polish']['message']})."
     )
@@ -236,7 +241,13 @@ def _search_line(s: dict) -> str:
 
 def _fd(s: dict) -> str:
     step = s.get("polish_fd_step")
-    return "n/a" if step is None else f"{100 * step:g} %"
+    if step is None:
+        return "n/a"
+    other = [x for x in s.get("polish_fd_steps_used", [step]) if x != step]
+    if not other:
+        return f"{100 * step:g} %"
+    said = ", ".join("not recorded" if x is None else f"{100 * x:g} %" for x in other)
+    return f"{100 * step:g} %; earlier polish trials of this calibration: {said}"
 
 
 def _report(fit, s: dict) -> str:

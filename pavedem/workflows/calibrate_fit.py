@@ -107,8 +107,12 @@ class CalibrationFit:
             raise InputError(
                 "--stop-within", round(100 * self.stop_within, 9), "a tolerance in percent, above 0 and below 100"
             )
-        if self.fd_step is not None and not (0 < self.fd_step <= 0.5):
+        if self.fd_step is not None and (
+            not isinstance(self.fd_step, (int, float)) or isinstance(self.fd_step, bool) or not 0 < self.fd_step <= 0.5
+        ):
             raise InputError("--fd-step", self.fd_step, "a fraction of each parameter's range, above 0 and at most 0.5")
+        if self.fd_step is not None and self.screen:
+            raise InputError("--fd-step", self.fd_step, "no --fd-step with --screen (no polish)")
         if self.stop_within is not None and self.screen:
             raise InputError(
                 "--stop-within", round(100 * self.stop_within, 9), "no --stop-within with --screen (no fit)"
@@ -250,6 +254,13 @@ class CalibrationFit:
                 fd_step=self.polish_fd_step(),
             )
             before = search.n_trials()
+            earlier = {t.user_attrs.get("fd_step") for t in study.trials if t.user_attrs.get("phase") == "polish"}
+            if earlier - {search.fd_step}:  # a rerun with another step: the polish takes a new path
+                log(
+                    f"note: stored polish trials ran with finite-difference step(s) "
+                    f"{', '.join('not recorded' if x is None else f'{x:g}' for x in sorted(earlier, key=str))}; "
+                    f"this run polishes with {search.fd_step:g} (the stored trials stay, and count in the budget)"
+                )
             log(
                 f"calibration of {', '.join(p.path for p in self.params)} against {self.target.source}: "
                 f"{before} stored trial(s), budget {self.budget}"

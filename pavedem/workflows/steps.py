@@ -65,7 +65,7 @@ def yade_step(
         if step_dir.exists():
             shutil.rmtree(step_dir)
         write_job(step_dir, job, params, seed=seed, checkpoint_interval_s=checkpoint_interval_s, job_path=job_path)
-    return run_job(step_dir, timeout_s=timeout_s, progress=progress)
+    return run_job(step_dir, timeout_s=timeout_s, progress=progress, label=name)
 
 
 def step_done(name: str, wall_s: float | None) -> None:

@@ -159,7 +159,8 @@ class _Bar:
                     unit="‰",
                     leave=alone,
                     position=self.row,
-                    bar_format="{desc:<22} {bar} {percentage:3.0f}% {elapsed}<{remaining} {postfix}",
+                    bar_format=("{desc:<22}" if alone else "{desc:<48}")
+                    + " {bar} {percentage:3.0f}% {elapsed}<{remaining} {postfix}",
                 )
             self.bar.n = int(1000 * float(rec.get("fraction", 0)))
             if rec.get("stopped_early"):  # a stage that ends before its step budget: full bar and the reason
@@ -184,6 +185,7 @@ def run_job(
     profile: YadeProfile | None = None,
     on_record=None,
     kill_on_record: str | None = None,
+    label: str | None = None,
 ) -> RunResult:
     """Run ``script.py`` of ``run_dir`` with YADE; return the records or raise RunFailedError.
 
@@ -192,6 +194,8 @@ def run_job(
     record (e.g. the NaN guard) or a missing ``done`` record; the error carries the
     log's tail. ``kill_on_record`` (a record kind, e.g. ``"checkpoint"``) kills the run on purpose
     as soon as the first such record arrives and returns what it had (tests of resume).
+    ``label`` names the run on its progress bars when runs go side by side (default: the last two
+    parts of ``run_dir``; a study's step name, e.g. ``seed-1/normal/rate-5e-05``, says which it is).
     """
     run_dir = Path(run_dir).resolve()
     profile = profile or YadeProfile()
@@ -201,7 +205,7 @@ def run_job(
     env.pop("PYTHONHOME", None)
     t0 = time.time()
     records: list = []
-    bar = _Bar(progress, label="/".join(run_dir.parts[-2:]))
+    bar = _Bar(progress, label=label or "/".join(run_dir.parts[-2:]))
     killed_on_purpose = threading.Event()
     with open(run_dir / LOG_NAME, "a", buffering=1) as log, open(run_dir / RECORDS_NAME, "a") as rec_file:
         proc = popen_engine(
