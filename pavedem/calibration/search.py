@@ -134,6 +134,12 @@ class Search:
 
         return {f"u{i}": FloatDistribution(0.0, 1.0) for i in range(len(self.params))}
 
+    def polish_steps(self) -> list:
+        """The finite-difference steps the stored polish trials ran with (None: a trial from before the
+        step was recorded), sorted, None last."""
+        used = {t.user_attrs.get("fd_step") for t in self.study.trials if t.user_attrs.get("phase") == "polish"}
+        return sorted(used, key=lambda x: (x is None, x or 0.0))
+
     def n_trials(self) -> int:
         return sum(t.state.name in ("COMPLETE", "FAIL") for t in self.study.trials)
 

@@ -164,10 +164,7 @@ def write_fit_outputs(run, fit, result: dict, wall_s: float) -> dict:
         "polish": {k: v for k, v in polish.items() if k != "jacobian"},
         "polish_fd_step": fit.polish_fd_step(),
         # the steps the polish trials ran with (None: a trial stored before the step was recorded)
-        "polish_fd_steps_used": sorted(
-            {t.user_attrs.get("fd_step") for t in search.study.trials if t.user_attrs.get("phase") == "polish"},
-            key=lambda x: (x is None, x or 0.0),
-        ),
+        "polish_fd_steps_used": search.polish_steps(),
         "stop_within_pct": None if fit.stop_within is None else round(100 * fit.stop_within, 9),
         "reached_trial": search.reached,
         "seeds": fit.seeds,

@@ -254,11 +254,11 @@ class CalibrationFit:
                 fd_step=self.polish_fd_step(),
             )
             before = search.n_trials()
-            earlier = {t.user_attrs.get("fd_step") for t in study.trials if t.user_attrs.get("phase") == "polish"}
-            if earlier - {search.fd_step}:  # a rerun with another step: the polish takes a new path
+            earlier = search.polish_steps()
+            if set(earlier) - {search.fd_step}:  # a rerun with another step: the polish takes a new path
                 log(
                     f"note: stored polish trials ran with finite-difference step(s) "
-                    f"{', '.join('not recorded' if x is None else f'{x:g}' for x in sorted(earlier, key=str))}; "
+                    f"{', '.join('not recorded' if x is None else f'{x:g}' for x in earlier)}; "
                     f"this run polishes with {search.fd_step:g} (the stored trials stay, and count in the budget)"
                 )
             log(
