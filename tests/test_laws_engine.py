@@ -106,8 +106,10 @@ def test_extension_leaves_stock_contacts_untouched(tmp_path):
     for c in unowned:
         assert np.array_equal(ext[c], stock[c]), c
     assert any(not np.allclose(ext[c], stock[c]) for c in owned)  # the extension did act on its own contacts
-    summary = read_json(tmp_path / "ext", "block.json")["ext"]
+    block = read_json(tmp_path / "ext", "block.json")
+    summary = block["ext"]
     assert summary["breakage"]["total"] > 0  # failures happened and were recorded
+    assert summary["n_passes"] > 0 and block["gc_enabled"]  # each pass resumed the garbage collector
     table = read_csv(tmp_path / "ext", "bond_breakage.csv")
     assert len(table["mode"]) == summary["breakage"]["total"]
     assert set(table["mode"].tolist()) <= {2.0, 3.0}

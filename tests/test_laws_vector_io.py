@@ -1,4 +1,4 @@
-"""The law pass's bulk reads and writes of YADE vectors give the same numbers, bit for bit, as component access."""
+"""The law pass's bulk reads and writes of YADE vectors and scalars give the same numbers, bit for bit, as plain access."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ import json, sys
 sys.path.insert(0, {root!r})
 from yade import O, utils, Vector3
 from yade.wrapper import *
-from pavedem.yade_scripts.runtime.laws.groups import LinearGroup, read_vectors, write_vectors
+from pavedem.yade_scripts.runtime.laws.groups import LinearGroup, read_scalars, read_vectors, write_vectors
 O.materials.append(CohFrictMat(young=1e7, poisson=0.3, density=2500, frictionAngle=0.5, isCohesive=True,
                                momentRotationLaw=True, normalCohesion=1e9, shearCohesion=1e9))
 O.bodies.append([utils.sphere((0, 0, 0), 0.01, fixed=True), utils.sphere((0.0199, 0, 0), 0.01)])
@@ -38,6 +38,12 @@ for attr in ("shearForce", "moment_bending", "moment_twist"):
     v = getattr(phys[0], attr)
     out[attr] = [v[0], v[1], v[2]]
     out[attr + "_read"] = read_vectors(phys, attr).tolist()[0]
+    out[attr + "_read_twice"] = read_vectors(phys * 2, attr).tolist()  # rows in order
+geom = [i.geom for i in inter]
+out["un"], out["un_read"] = geom[0].penetrationDepth, read_scalars(geom * 3, "penetrationDepth").tolist()
+phys[0].unp = 1.0 / 7.0
+out["unp"], out["unp_read"] = phys[0].unp, read_scalars(phys, "unp").tolist()
+out["empty"] = [list(read_vectors([], "shearForce").shape), list(read_scalars([], "unp").shape)]
 new = [[1.0 / 3.0, -2.0e-17, 7.123456789012345e5]]
 import numpy as np
 write_vectors(phys, "shearForce", np.array(new))
@@ -70,6 +76,10 @@ def test_bulk_vector_reads_and_writes_are_bit_exact(tmp_path):
     for attr in ("shearForce", "moment_bending", "moment_twist"):
         assert any(x != 0.0 for x in out[attr]), attr  # the scene loads each quantity
         assert out[attr + "_read"] == out[attr], attr  # the same doubles
+        assert out[attr + "_read_twice"] == [out[attr]] * 2, attr
+    assert out["un"] > 0 and out["un_read"] == [out["un"]] * 3
+    assert out["unp_read"] == [out["unp"]] and out["unp"] == 1.0 / 7.0
+    assert out["empty"] == [[0, 3], [0]]
     assert out["written"] == out["expected"]
     assert out["alive_bonded"] == [True]
     assert out["real_apart"] is False and out["alive_apart"] == [False]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import gc
+
 import numpy as np
 
 from pavedem.yade_scripts.runtime import state
@@ -82,6 +84,7 @@ def _report(ctx, p, ext):
         out["breaks"] = ext.breaks
         g = ext.groups["burgers"]
         out["burgers_unp_sum"] = float(np.sum(g.u_d + g.u_k))
+        out["gc_enabled"] = gc.isenabled()  # the passes pause Python's garbage collector, then resume it
         ext.write_breakage(ctx)
     ctx.write_json("block.json", out)
 

@@ -9,7 +9,14 @@ import math
 import numpy as np
 
 from pavedem.yade_scripts.runtime.laws import kernels as kn_
-from pavedem.yade_scripts.runtime.laws.groups import BIG, _Group, _set_scalar, read_vectors, write_vectors
+from pavedem.yade_scripts.runtime.laws.groups import (
+    BIG,
+    _Group,
+    _set_scalar,
+    read_scalars,
+    read_vectors,
+    write_vectors,
+)
 from pavedem.yade_scripts.runtime.laws.models import BurgersModel, bond_section
 
 __all__ = ["BurgersGroup"]
@@ -117,11 +124,11 @@ class BurgersGroup(_Group):
                 phys[j].normalAdhesion = BIG if self.tension[i] > 0 else 0.0
             self.drop_moments([int(live[j]) for j in broken], ext)
         # normal: YADE may have clipped tension in unbonded contacts (plastic unp): follow it
-        un = np.array([g.penetrationDepth for g in geom])
+        un = read_scalars(geom, "penetrationDepth")
         unp_own = self.u_d[live] + self.u_k[live]
         clip = np.flatnonzero((self.state[live] != kn_.INTACT) & (self.tension[live] == 0))
         if len(clip):
-            unp_yade = np.array([phys[j].unp for j in clip.tolist()])
+            unp_yade = read_scalars([phys[j] for j in clip.tolist()], "unp")
             self.u_d[live[clip]] += unp_yade - unp_own[clip]
             unp_own[clip] = unp_yade
         fn = self.km[live] * (un - unp_own)

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 
@@ -278,7 +279,25 @@ class LawExtension:
 
     # -- the pass -------------------------------------------------------------------------
     def run_pass(self) -> None:
-        """What the PyRunner calls every k steps: bookkeeping, viscous update, bond criterion, k."""
+        """What the PyRunner calls every k steps: bookkeeping, viscous update, bond criterion, k.
+
+        Python's cyclic garbage collector is paused for the pass: a pass builds about a hundred
+        thousand short-lived lists and tuples (one per contact and vector), which set off dozens of
+        collections over every tracked object of the scene's wrappers; none of them is a cycle.
+        Measured on the cai2013 paper specimen at 5e-5 1/s (17,300 contacts, 61 passes, twice):
+        135-136 against 106-112 ms of CPU a pass. The values are the same; collection resumes
+        after the pass.
+        """
+        paused = gc.isenabled()
+        if paused:
+            gc.disable()
+        try:
+            self._run_pass()
+        finally:
+            if paused:
+                gc.enable()
+
+    def _run_pass(self) -> None:
         from yade import O
 
         t0 = time.perf_counter()

@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from pavedem.yade_scripts.runtime.laws import kernels as kn_
-from pavedem.yade_scripts.runtime.laws.groups import BIG, _Group, _set_scalar, read_vectors, write_vectors
+from pavedem.yade_scripts.runtime.laws.groups import BIG, _Group, _set_scalar, read_scalars, read_vectors, write_vectors
 from pavedem.yade_scripts.runtime.laws.models import ParallelBondModel, bond_section
 
 __all__ = ["PBondGroup"]
@@ -90,7 +90,7 @@ class PBondGroup(_Group):
     def init_physics(self, sel: slice) -> None:
         phys = self.phys[sel]
         idx = np.arange(len(self))[sel]
-        un = np.array([g.penetrationDepth for g in self.geom[sel]])
+        un = read_scalars(self.geom[sel], "penetrationDepth")
         kn, unp, _, _ = kn_.pbond_normal_split(un, self.ub0[idx], self.kl[idx], self.kb[idx])
         self.comp[idx] = un >= 0
         _set_scalar(phys, "kn", kn)
@@ -116,7 +116,7 @@ class PBondGroup(_Group):
             return
         phys = [self.phys[i] for i in live]
         geom = [self.geom[i] for i in live]
-        un = np.array([g.penetrationDepth for g in geom])
+        un = read_scalars(geom, "penetrationDepth")
         # normal: stiffness and offset by the sign of the overlap (the linear part: compression only)
         kn, unp, fn_b, fn_l = kn_.pbond_normal_split(un, self.ub0[live], self.kl[live], self.kb[live])
         comp_old = self.comp[live] > 0
