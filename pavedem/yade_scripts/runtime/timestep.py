@@ -16,9 +16,18 @@ def contact_timestep_s(safety: float = 0.5) -> float:
     minimum over bodies with every contact's kn + ks counted on both of its bodies is the
     usual conservative DEM estimate (PFC's). Bodies with every degree of freedom blocked
     (moved by a prescribed velocity, e.g. a coupled sensor's surface) are not integrated
-    and do not limit the step. Rotational inertia of a solid sphere
-    (I = 2/5 m r^2) with rotational springs of stiffness ~ k r^2 gives the same order, so
-    ``safety`` about 0.5 covers it. Bodies with no contact or no mass are skipped.
+    and do not limit the step. Bodies with no contact or no mass are skipped.
+
+    How large ``safety`` may be: the central-difference scheme is stable for
+    ``dt < 2 / omega_max``, and the block Gershgorin bound of ``M^-1 K`` (rotations scaled by the
+    radius) bounds ``omega_max^2`` per body and contact by ``(2 kn + 4 ks) / m`` for translation and
+    ``(10 ks + 5 kr / r^2) / m`` for rotation (shear springs act at the radius on
+    ``I = 2/5 m r^2``; ``kr`` a bending spring). For ``ks <= kn`` and a bond no wider than the ball
+    (``kr <= kn r^2 / 4``) that puts the critical step at ``>= 0.84 sqrt(m / K)``: ``safety`` up to
+    0.8 is stable; the jobs' default 0.4 keeps a margin of two. Stable is not the same result:
+    cai2013-csr's paper preset runs at 0.8 (its peaks within 1 %, tests/test_cai2013_timestep.py),
+    dfos-4pb keeps 0.4 (at 0.8 its quick beam carried 4-7 % less load for the same coefficient,
+    docs/results/dfos-4pb-quick/README.md).
     """
     from yade import O
 
