@@ -20,14 +20,18 @@ def contact_timestep_s(safety: float = 0.5) -> float:
 
     How large ``safety`` may be: the central-difference scheme is stable for
     ``dt < 2 / omega_max``, and the block Gershgorin bound of ``M^-1 K`` (rotations scaled by the
-    radius) bounds ``omega_max^2`` per body and contact by ``(2 kn + 4 ks) / m`` for translation and
+    radius) bounds ``omega_max^2`` per body and contact by ``2 (kn + ks) / m`` for translation and
     ``(10 ks + 5 kr / r^2) / m`` for rotation (shear springs act at the radius on
-    ``I = 2/5 m r^2``; ``kr`` a bending spring). For ``ks <= kn`` and a bond no wider than the ball
-    (``kr <= kn r^2 / 4``) that puts the critical step at ``>= 0.84 sqrt(m / K)``: ``safety`` up to
-    0.8 is stable; the jobs' default 0.4 keeps a margin of two. Stable is not the same result:
-    cai2013-csr's paper preset runs at 0.8 (its peaks within 1 %, tests/test_cai2013_timestep.py),
-    dfos-4pb keeps 0.4 (at 0.8 its quick beam carried 4-7 % less load for the same coefficient,
-    docs/results/dfos-4pb-quick/README.md).
+    ``I = 2/5 m r^2``; ``kr`` a bending spring; a twisting spring acts on the normal component and
+    stays below ``ks + kr / r^2``). For ``ks <= kn`` and a bond no wider than the smaller ball
+    (``radius_mult <= 1``, so ``kr <= kn r^2 / 4``) that puts the critical step at
+    ``>= 0.84 sqrt(m / K)``: at ``safety`` 0.8 a margin of 5 % in general, for a step computed once
+    before the loading (contacts formed later raise K) and outside the linear analysis of YADE's
+    local damping. cai2013-csr's contacts (``ks = kn / 11``, ``radius_mult`` 0.25) raise the bound
+    to about 1.4, so its paper preset runs at 0.8 (the tiny specimen's peaks within 1 % with half
+    the steps, tests/test_cai2013_timestep.py); the jobs' default 0.4 keeps a margin of two.
+    Stable is not the same result: dfos-4pb keeps 0.4 (at 0.8 its quick beam carried 4-7 % less
+    load for the same coefficient, docs/results/dfos-4pb-quick/README.md).
     """
     from yade import O
 

@@ -288,13 +288,13 @@ class LawExtension:
         135-136 against 106-112 ms of CPU a pass. The values are the same; collection resumes
         after the pass.
         """
-        paused = gc.isenabled()
-        if paused:
+        was_enabled = gc.isenabled()
+        if was_enabled:
             gc.disable()
         try:
             self._run_pass()
         finally:
-            if paused:
+            if was_enabled:
                 gc.enable()
 
     def _run_pass(self) -> None:

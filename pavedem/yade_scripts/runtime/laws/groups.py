@@ -24,9 +24,10 @@ def read_vectors(objs, attr: str) -> np.ndarray:
     """(n, 3) array of the Vector3 attribute ``attr`` of each object.
 
     ``Vector3.__getinitargs__()`` gives the three floats in one call: about 1.4 us per
-    object against 2.1 us for indexing the three components (measured, YADE 2023.02a).
-    The floats stream into the array (``np.fromiter``) instead of through a list of tuples:
-    0.64 against 0.83 us per object on 50,700 contacts (the same values).
+    object against 2.1 us for indexing the three components (YADE 2023.02a, 2026-12-17,
+    under load). The floats stream into the array (``np.fromiter``) instead of through a
+    list of tuples: 0.64 against 0.83 us per object on 50,700 contacts (2026-12-22, best of
+    5, beside two YADE runs; the same values).
     """
     n = len(objs)
     if not n:
