@@ -2,8 +2,9 @@
 the same peak with half the steps (issue 16, equivalence of a candidate speed-up).
 
 Why it can: ``K`` is the sum of a body's contact stiffnesses, so ``sqrt(m / K)`` is already below
-the stability limit of the explicit scheme (Gershgorin: the largest eigenvalue of ``M^-1 K`` is at
-most ``2 K_i / m_i``, so the critical step is at least ``sqrt(2) sqrt(m / K)``); the platens move at
+the stability limit of the explicit scheme (Gershgorin: with this case's contacts, ``ks = kn / 11``,
+the largest eigenvalue of ``M^-1 K`` is at most ``2 K_i / m_i``, the rotations' rows below that, so the
+critical step is at least ``sqrt(2) sqrt(m / K)``; ``runtime/timestep.py``); the platens move at
 a prescribed strain rate in DEM time, the law passes follow DEM time (``k dt <= visc_eps tau_min``)
 and the local damping does not depend on the step. What the step does change is where in time the
 contacts are sampled: a bond can break a record earlier or later. The tolerance is that of the pass
