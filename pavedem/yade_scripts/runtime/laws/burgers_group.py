@@ -110,8 +110,9 @@ class BurgersGroup(_Group):
         live = np.flatnonzero([p is not None for p in self.phys])
         if len(live) == 0:
             return
-        phys = [self.phys[i] for i in live]
-        geom = [self.geom[i] for i in live]
+        rows = live.tolist()  # list indices as Python ints: cheaper than numpy scalars, per contact
+        phys = [self.phys[i] for i in rows]
+        geom = [self.geom[i] for i in rows]
         # bonded contacts whose YADE shear adhesion tripped since the last pass
         bonded = np.flatnonzero(self.state[live] == kn_.INTACT)
         if len(bonded):

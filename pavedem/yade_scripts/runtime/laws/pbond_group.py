@@ -114,8 +114,9 @@ class PBondGroup(_Group):
         live = np.flatnonzero(self.state == kn_.INTACT)
         if len(live) == 0:
             return
-        phys = [self.phys[i] for i in live]
-        geom = [self.geom[i] for i in live]
+        rows = live.tolist()  # list indices as Python ints: cheaper than numpy scalars, per contact
+        phys = [self.phys[i] for i in rows]
+        geom = [self.geom[i] for i in rows]
         un = read_scalars(geom, "penetrationDepth")
         # normal: stiffness and offset by the sign of the overlap (the linear part: compression only)
         kn, unp, fn_b, fn_l = kn_.pbond_normal_split(un, self.ub0[live], self.kl[live], self.kb[live])
