@@ -31,6 +31,7 @@ __all__ = [
     "require_yade_features",
     "yade_version_tuple",
     "MIN_YADE_VERSION",
+    "yade_env",
 ]
 
 INSTALL_HINT = {
@@ -116,13 +117,28 @@ _PROBE = """
 import json, sys
 import numpy
 try:
-    import scipy; scipy_version = scipy.__version__
+    import scipy.spatial; scipy_version, scipy_file = scipy.__version__, scipy.__file__
 except ImportError:
-    scipy_version = None
+    scipy_version = scipy_file = None
 from yade import config
 print("@@probe " + json.dumps({"python": sys.version.split()[0], "python_executable": sys.executable,
-      "numpy": numpy.__version__, "scipy": scipy_version, "features": list(config.features)}))
+      "numpy": numpy.__version__, "numpy_file": numpy.__file__, "scipy": scipy_version, "scipy_file": scipy_file,
+      "features": list(config.features)}))
 """
+
+
+# Python settings of the caller that must not reach YADE, which runs Debian's /usr/bin/python3 with
+# Debian's numpy and scipy: PYTHONPATH/PYTHONHOME would put another interpreter's packages first, and
+# VIRTUAL_ENV (set by `source .venv/bin/activate`) makes YADE's IPython add the virtual environment's
+# site-packages, whose numpy/scipy do not match Debian's (scipy then fails to import in every job).
+_CALLER_PYTHON_VARS = ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")
+
+
+def yade_env(**extra: str) -> dict:
+    """The environment for a YADE process: the caller's, without its Python settings, plus ``extra``."""
+    env = {k: v for k, v in os.environ.items() if k not in _CALLER_PYTHON_VARS}
+    env.update(extra)
+    return env
 
 
 @cache
@@ -134,7 +150,7 @@ def probe_yade() -> dict:
         with open(script, "w") as fh:
             fh.write(_PROBE)
         proc = subprocess.run(
-            [info.path, "-n", "-x", "-j1", script], capture_output=True, text=True, timeout=120, cwd=tmp
+            [info.path, "-n", "-x", "-j1", script], capture_output=True, text=True, timeout=120, cwd=tmp, env=yade_env()
         )
     for line in proc.stdout.splitlines():
         if line.startswith("@@probe "):

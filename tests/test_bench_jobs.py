@@ -114,6 +114,9 @@ def test_bench_jobs_quick_json(tmp_path, monkeypatch, capsys):
         assert j["n_bodies_stock"] == j["n_bodies_job_resumed"] == j["n_bodies"] > 0
         assert j["n_interactions_stock"] == j["n_interactions_job_resumed"] == j["n_interactions"] > 0
         assert j["dt_s_stock"] == j["dt_s_job_resumed"] == j["dt_s"] > 0
+        # and every stock block started from the job's scene at the start of the job's block
+        assert j["stock_synced_each_block"] and len(j["block_interactions_at_start"]) == j["blocks"]
+        assert all(job == stock > 0 for job, stock in j["block_interactions_at_start"]), j["name"]
         # and YADE's own bonded law does the stepping in both, with no Python engine left in the stock one
         assert j["law_functors_stock"] == j["law_functors_job"] == ["Law2_ScGeom6D_CohFrictPhys_CohesionMoment"]
         assert j["n_python_engines_stock"] == 0 and j["n_python_engines_job"] == len(j["dropped_engines"]) >= 1

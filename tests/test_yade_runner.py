@@ -133,3 +133,19 @@ def test_a_niced_driver_gives_its_engine_the_same_niceness(tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     line = next(ln for ln in out.stdout.splitlines() if ln.startswith("AUTOGROUP"))
     assert line.endswith(f"nice {min(os.nice(0) + 4, 19)}"), line  # nice -n 4 adds to the niceness pytest runs at
+
+
+@pytest.mark.skipif(sys.prefix == sys.base_prefix, reason="needs the driver in a virtual environment")
+def test_an_activated_virtual_environment_does_not_reach_yade(monkeypatch):
+    """`source .venv/bin/activate` sets VIRTUAL_ENV, which YADE's IPython would follow into the
+    venv's site-packages (its scipy then fails to import against Debian's numpy in every job)."""
+    from pavedem.engines import probe_yade, yade_env
+
+    venv_site = next(p for p in sys.path if p.startswith(sys.prefix) and p.endswith("site-packages"))
+    monkeypatch.setenv("VIRTUAL_ENV", sys.prefix)
+    monkeypatch.setenv("PYTHONPATH", venv_site)
+    assert not {"VIRTUAL_ENV", "PYTHONPATH"} & set(yade_env(OMP_NUM_THREADS="1"))
+    info = probe_yade.__wrapped__()  # not the cached probe: this environment
+    assert info["scipy"] is not None, "scipy.spatial failed to import inside YADE"
+    for name in ("numpy_file", "scipy_file"):
+        assert not info[name].startswith(sys.prefix), (name, info[name])

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import subprocess
 import sys
@@ -37,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pavedem.engines import yade_env
 from pavedem.errors import EngineMissingError, RunFailedError
 from pavedem.fdm.coupling import SensorCoupling, alongside_mask
 from pavedem.fdm.grid import o_grid_for_spacing
@@ -321,7 +321,7 @@ def start_in_yade(params: dict, run_dir: str) -> subprocess.Popen:
     script.write_text(
         _SCRIPT.format(root=str(_REPO_ROOT), params=str(run / "params.json"), out=str(run / "result.json"))
     )
-    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    env = yade_env(OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     log = open(run / "yade.log", "w")
     return subprocess.Popen(
         [yade, "-n", "-j1", "-x", str(script)], cwd=str(run), stdout=log, stderr=subprocess.STDOUT, env=env

@@ -5,7 +5,7 @@
 # the first chunk boundary of the loading (loads already moving) and loads it into a second YADE
 # scene without any Python engine (law passes, sensor exchange, platen drive); then job blocks and
 # stock blocks of the same number of steps alternate, so that other load on the machine falls on
-# both alike. ms per step: the median over the blocks; ratio: the median of the per-block ratios.
+# both alike, each stock block starting from the job's scene at the start of the job's block. ms per step: the median over the blocks; ratio: the median of the per-block ratios.
 
 from __future__ import annotations
 
@@ -341,6 +341,13 @@ def summarise_replay(name: str, replay: dict) -> dict:
     # machine than job / stock, whose blocks see different loads): 1 / (1 - share of the parts stock lacks)
     extra = sum(r["share"] for r in rows if r["stock_ms_per_step"] is None)
     snap, job, stock = replay["snapshot"], replay["job_at_load"], replay["stock_at_load"]
+    counted = [b for b in blocks if "n_interactions_start" in b]
+
+    def mean_interactions(start_key, end_key):
+        if not counted:
+            return None
+        return sum(b["steps"] * (b[start_key] + b[end_key]) / 2 for b in counted) / sum(b["steps"] for b in counted)
+
     return {
         "name": name,
         "job": replay["job"],
@@ -352,6 +359,11 @@ def summarise_replay(name: str, replay: dict) -> dict:
         "n_interactions_stock": stock["n_interactions"],
         "n_interactions_end_job": replay["end_job"]["n_interactions"],
         "n_interactions_end_stock": replay["end_stock"]["n_interactions"],
+        # real interactions over the blocks (steps-weighted mean of each block's start and end)
+        "n_interactions_mean_job": mean_interactions("n_interactions_start", "n_interactions_end_job"),
+        "n_interactions_mean_stock": mean_interactions("n_interactions_start_stock", "n_interactions_end_stock"),
+        "block_interactions_at_start": [[b["n_interactions_start"], b["n_interactions_start_stock"]] for b in counted],
+        "stock_synced_each_block": bool(replay.get("stock_synced_each_block", False)),
         "dt_s": snap["dt_s"],
         "dt_s_job_resumed": job["dt_s"],
         "dt_s_stock": stock["dt_s"],
@@ -407,6 +419,21 @@ def _checkpoint_line(j: dict) -> str:
     )
 
 
+def _interactions_line(j: dict) -> str:
+    """How alike the two scenes stayed: their mean real interactions over the blocks."""
+    if j.get("n_interactions_mean_job") is None:
+        return "  interactions over the blocks: not recorded"
+    how = (
+        "each stock block started from the job's scene at the start of its block"
+        if j["stock_synced_each_block"]
+        else "the stock scene ran on from the snapshot"
+    )
+    return (
+        f"  real interactions over the blocks (mean): job {j['n_interactions_mean_job']:,.0f}, stock "
+        f"{j['n_interactions_mean_stock']:,.0f} ({how})"
+    )
+
+
 def _text(result: dict) -> str:
     jobs = result["jobs"]
     head = (
@@ -415,8 +442,9 @@ def _text(result: dict) -> str:
     )
     lines = [
         f"pavedem bench jobs{' --quick' if result['quick'] else ''}: each study's engine job as pavedem runs it "
-        "(resumed from its own checkpoint at the start of its loading) beside the same saved scene (bodies, "
-        f"contacts, time step) stepped by stock YADE without Python engines; {result['threads']} YADE thread(s)",
+        "(resumed from its own checkpoint at the start of its loading) beside the same scene (bodies, "
+        "contacts, time step; saved from the job at the start of each block) stepped by stock YADE without "
+        f"Python engines; {result['threads']} YADE thread(s)",
         "(ms per step: wall, median of the interleaved job / stock blocks; ratio: median of the per-block "
         "ratios, each job block against the stock block after it, by wall and by CPU time; on a loaded machine "
         "the CPU ratio is the steadier one)",
@@ -458,6 +486,7 @@ def _text(result: dict) -> str:
                 if j.get("laws")
                 else ""
             ),
+            _interactions_line(j),
             _checkpoint_line(j),
             *(
                 f"  {k.replace('_', ' ')} by the runtime's own timer: {v:.3f} ms/step"

@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pavedem.engines import popen_engine, wait_or_kill
+from pavedem.engines import popen_engine, wait_or_kill, yade_env
 from pavedem.errors import InputError, RunFailedError
 from pavedem.yade_scripts.runtime.files import json_dumps
 from pavedem.yade_scripts.runtime.progress import parse_record
@@ -200,9 +200,7 @@ def run_job(
     run_dir = Path(run_dir).resolve()
     profile = profile or YadeProfile()
     argv = profile.argv(run_dir / SCRIPT_NAME)
-    env = dict(os.environ, OMP_NUM_THREADS=str(profile.threads), PYTHONUNBUFFERED="1")
-    env.pop("PYTHONPATH", None)
-    env.pop("PYTHONHOME", None)
+    env = yade_env(OMP_NUM_THREADS=str(profile.threads), PYTHONUNBUFFERED="1")
     t0 = time.time()
     records: list = []
     bar = _Bar(progress, label=label or "/".join(run_dir.parts[-2:]))

@@ -108,6 +108,12 @@ def _engine_times(engines) -> list:
     ]
 
 
+def _engine_times_of_current() -> list:
+    from yade import O
+
+    return _engine_times(O.engines)
+
+
 def _own_timers() -> dict:
     """Wall seconds the runtime's own engines have counted so far: law passes, sensor exchanges."""
     out = {}
@@ -147,10 +153,20 @@ class Replay:
     the stock scene steps the same number of steps, untimed (warm-up); from then on, every time
     the job has stepped at least ``block_steps`` more steps (at a chunk boundary), the stock
     scene steps the same number; ``blocks`` such pairs end the measurement.
+
+    With ``sync_file`` (the default of the job), every block of the stock scene starts from the
+    job's scene as it was when the job's block started (saved there, loaded into the stock slot,
+    Python engines dropped): without the law passes the stock scene's physics drifts from the
+    job's (on the cai2013 paper specimen at 0.00005 1/s it had lost 17 % of its interactions
+    after 8,070 steps against the job's 3 %, and stepped cheaper for it), so that an unsynced
+    ratio also measures a different scene. The save and load fall outside both timings.
     """
 
-    def __init__(self, blocks: int, block_steps: int):
+    def __init__(self, blocks: int, block_steps: int, sync_file: Path | None = None):
         self.blocks, self.block_steps = int(blocks), int(block_steps)
+        self.sync_file = Path(sync_file) if sync_file is not None else None
+        self._stock_times: dict = {}  # (engine, label) -> [seconds, count] of stock scenes replaced by a sync
+        self.syncs = 0
         self.timers = PythonTimers()
         self.snapshot = None
         self.job_at_load = None
@@ -177,17 +193,51 @@ class Replay:
         self.job_at_load = _counts()
         stock_scene = O.addScene()
         O.switchToScene(stock_scene)
-        checkpoint._load_scene(Path(scene_file), "stock replay")
-        engines = list(O.engines)
-        self.dropped = [
+        self.dropped = self._load_without_python(Path(scene_file))
+        self.stock_at_load = _counts()
+        O.switchToScene(job_scene)
+        self._scenes = (job_scene, stock_scene)
+
+    @staticmethod
+    def _load_without_python(scene_file: Path) -> list:
+        """Load ``scene_file`` into the current scene, drop its Python engines; the dropped ones."""
+        from yade import O
+
+        engines = checkpoint._load_scene(scene_file, "stock replay")
+        O.engines = [e for e in engines if not is_python_engine(e)]
+        for e in O.engines:
+            e.execTime, e.execCount = 0, 0
+        return [
             {"engine": type(e).__name__, "label": str(getattr(e, "label", "") or "")}
             for e in engines
             if is_python_engine(e)
         ]
-        O.engines = [e for e in engines if not is_python_engine(e)]
-        self.stock_at_load = _counts()
-        O.switchToScene(job_scene)
-        self._scenes = (job_scene, stock_scene)
+
+    def _sync_stock(self) -> None:
+        """The stock scene replaced by the job's scene as it is now (its engine times kept)."""
+        from yade import O
+
+        job_scene, stock_scene = self._scenes
+        O.save(str(self.sync_file))
+        O.switchToScene(stock_scene)
+        try:
+            for e in _engine_times(O.engines):
+                acc = self._stock_times.setdefault((e["engine"], e["label"]), [0.0, 0])
+                acc[0] += e["exec_time_s"]
+                acc[1] += e["exec_count"]
+            self._load_without_python(self.sync_file)
+        finally:
+            O.switchToScene(job_scene)
+        self.syncs += 1
+
+    def _stock_engine_times(self) -> list:
+        """The stock engines' times over every stock scene of the measurement (current scene last)."""
+        rows = _engine_times_of_current()
+        for row in rows:
+            seconds, count = self._stock_times.get((row["engine"], row["label"]), (0.0, 0))
+            row["exec_time_s"] += seconds
+            row["exec_count"] += count
+        return rows
 
     # -- called by the job's context at its chunk and stage ends -------------------------------
     def boundary(self) -> None:
@@ -197,7 +247,7 @@ class Replay:
         now, cpu = time.perf_counter(), time.process_time()
         if self._block is None:
             self.warmup_steps = int(O.iter) - self.job_at_load["iter"]
-            self._step_stock(self.warmup_steps)
+            self._step_stock(self.warmup_steps)  # warms the caches (a synced block reloads its scene)
             O.timingEnabled = True
             for scene in self._scenes:
                 O.switchToScene(scene)
@@ -231,10 +281,17 @@ class Replay:
     def _start_block(self) -> None:
         from yade import O
 
-        self._block = (int(O.iter), time.perf_counter(), time.process_time())
+        if self.sync_file is not None:
+            self._sync_stock()
+        job_scene, stock_scene = self._scenes
+        O.switchToScene(stock_scene)
+        n_stock = int(O.interactions.countReal())
+        O.switchToScene(job_scene)
+        n = int(O.interactions.countReal())
+        self._block = (int(O.iter), time.perf_counter(), time.process_time(), n, n_stock)
 
     def _step_stock(self, steps: int) -> tuple:
-        """Step the stock scene ``steps`` steps; its wall and CPU seconds."""
+        """Step the stock scene ``steps`` steps; its wall and CPU seconds and real interactions after."""
         from yade import O
 
         job_scene, stock_scene = self._scenes
@@ -244,18 +301,31 @@ class Replay:
             t1, c1 = time.perf_counter(), time.process_time()
             for _ in range(steps):
                 step()
-            return time.perf_counter() - t1, time.process_time() - c1
+            wall, cpu = time.perf_counter() - t1, time.process_time() - c1
+            return wall, cpu, int(O.interactions.countReal())
         finally:
             O.switchToScene(job_scene)
 
     def _close_block(self, now: float, cpu: float) -> None:
         from yade import O
 
-        iter0, t0, c0 = self._block
+        iter0, t0, c0, n0, n0_stock = self._block
         steps = int(O.iter) - iter0
-        wall, cpu_s = self._step_stock(steps)
+        n_job = int(O.interactions.countReal())
+        wall, cpu_s, n_stock = self._step_stock(steps)
         self.rows.append(
-            {"steps": steps, "job_wall_s": now - t0, "job_cpu_s": cpu - c0, "stock_wall_s": wall, "stock_cpu_s": cpu_s}
+            {
+                "steps": steps,
+                "job_wall_s": now - t0,
+                "job_cpu_s": cpu - c0,
+                "stock_wall_s": wall,
+                "stock_cpu_s": cpu_s,
+                # real interactions when the block started (both scenes alike when synced) and ended
+                "n_interactions_start": n0,
+                "n_interactions_start_stock": n0_stock,
+                "n_interactions_end_job": n_job,
+                "n_interactions_end_stock": n_stock,
+            }
         )
 
     # -- results ------------------------------------------------------------------------------
@@ -278,8 +348,10 @@ class Replay:
             "end_job": _counts(),
         }
         O.switchToScene(stock_scene)
-        out.update(engines_stock=_engine_times(O.engines), end_stock=_counts())
+        out.update(engines_stock=self._stock_engine_times(), end_stock=_counts())
         O.switchToScene(job_scene)
+        out["stock_synced_each_block"] = self.sync_file is not None
+        out["stock_syncs"] = self.syncs
         ext = state.registered().get("laws")
         now = _own_timers()
         out["own_timers_s"] = {k: now[k] - self._own0.get(k, 0.0) for k in now}
@@ -383,7 +455,8 @@ def run(ctx):
     ``loading_stages`` (stage names whose first chunk boundary is the snapshot), ``skip_steps``
     (optional: the snapshot at the first chunk boundary at least this many steps into the
     loading), ``stop_stages`` (stage names at which the job is stopped: its loading is over),
-    ``blocks``, ``block_steps``.
+    ``blocks``, ``block_steps``, ``sync_stock`` (default true: every stock block starts from the
+    job's scene at the start of the job's block; false: the stock scene runs on from the snapshot).
     The job's own checkpoint (``job/checkpoint-00001``) is kept: its scene is the snapshot. A
     later run in the same directory with the same job, parameters, seed and skip times the
     same snapshot again without re-running the job up to it (``snapshot_reused``): the way to
@@ -407,7 +480,8 @@ def run(ctx):
     # 2. resumed from that checkpoint (pavedem's resume path) beside the same scene without Python engines
     state.clear()
     folder = checkpoint.latest_checkpoint(job_dir)
-    replay = Replay(p["blocks"], p["block_steps"])
+    sync_file = job_dir / "stock-sync.yade" if p.get("sync_stock", True) else None
+    replay = Replay(p["blocks"], p["block_steps"], sync_file=sync_file)
     replay.snapshot = dict(snapshot, file=str(folder.relative_to(ctx.run_dir) / checkpoint.SCENE_FILE), reused=reused)
     second = BenchContext(p["job_params"], job_dir, seed, *stages, replay=replay)
     second.restore(checkpoint.read_checkpoint(folder))
