@@ -102,6 +102,7 @@ def test_bench_jobs_quick_json(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # the bench's run directory goes under tmp_path
     for name in ("ONLY", "CAI_PRESET", "SKIP_STEPS", "BLOCKS"):
         monkeypatch.delenv(f"PAVEDEM_BENCH_JOBS_{name}", raising=False)
+    monkeypatch.setenv("PAVEDEM_BENCH_JOBS_SYNC", "1")
     assert main(["bench", "jobs", "--quick", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     names = [j["name"] for j in out["jobs"]]
@@ -114,7 +115,7 @@ def test_bench_jobs_quick_json(tmp_path, monkeypatch, capsys):
         assert j["n_bodies_stock"] == j["n_bodies_job_resumed"] == j["n_bodies"] > 0
         assert j["n_interactions_stock"] == j["n_interactions_job_resumed"] == j["n_interactions"] > 0
         assert j["dt_s_stock"] == j["dt_s_job_resumed"] == j["dt_s"] > 0
-        # and every stock block started from the job's scene at the start of the job's block
+        # synced: every stock block started from the job's scene at the start of the job's block
         assert j["stock_synced_each_block"] and len(j["block_interactions_at_start"]) == j["blocks"]
         assert all(job == stock > 0 for job, stock in j["block_interactions_at_start"]), j["name"]
         # and YADE's own bonded law does the stepping in both, with no Python engine left in the stock one
@@ -147,9 +148,21 @@ def test_a_second_run_in_the_same_directory_re_times_the_same_snapshot(tmp_path,
     from pavedem.yade_scripts.bench_jobs import run_bench
 
     monkeypatch.delenv("PAVEDEM_BENCH_JOBS_BLOCKS", raising=False)
+    monkeypatch.delenv("PAVEDEM_BENCH_JOBS_SYNC", raising=False)
     first = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])["jobs"][0]
     again = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])["jobs"][0]
     assert not first["snapshot_reused"] and again["snapshot_reused"]
     for key in ("snapshot_iter", "n_bodies", "n_interactions", "dt_s"):
         assert again[key] == first[key], key
     assert again["n_interactions_job_resumed"] == again["n_interactions_stock"] == first["n_interactions"]
+    # unsynced (the default) the stock scene runs on from the snapshot
+    assert not again["stock_synced_each_block"] and again["n_interactions_mean_stock"] > 0
+
+
+def test_sync_setting_is_checked():
+    from pavedem.errors import InputError
+    from pavedem.yade_scripts.bench_jobs import _flag
+
+    assert _flag("X", None) is False and _flag("X", "0") is False and _flag("X", "1") is True
+    with pytest.raises(InputError, match="PAVEDEM_BENCH_JOBS_SYNC"):
+        _flag("PAVEDEM_BENCH_JOBS_SYNC", "yes")

@@ -5,7 +5,8 @@
 # the first chunk boundary of the loading (loads already moving) and loads it into a second YADE
 # scene without any Python engine (law passes, sensor exchange, platen drive); then job blocks and
 # stock blocks of the same number of steps alternate, so that other load on the machine falls on
-# both alike, each stock block starting from the job's scene at the start of the job's block. ms per step: the median over the blocks; ratio: the median of the per-block ratios.
+# both alike (with PAVEDEM_BENCH_JOBS_SYNC=1 each stock block starts from the job's scene at the
+# start of the job's block). ms per step: the median over the blocks; ratio: the median of the per-block ratios.
 
 from __future__ import annotations
 
@@ -93,6 +94,7 @@ class BenchJob:
     blocks: int = 5
     block_steps: int = 600
     skip_steps: int = 0
+    sync_stock: bool = False
     overrides: list = field(default_factory=list)
 
     def replay_params(self) -> dict:
@@ -105,6 +107,7 @@ class BenchJob:
             "blocks": self.blocks,
             "block_steps": self.block_steps,
             "skip_steps": self.skip_steps,
+            "sync_stock": self.sync_stock,
         }
 
 
@@ -442,9 +445,8 @@ def _text(result: dict) -> str:
     )
     lines = [
         f"pavedem bench jobs{' --quick' if result['quick'] else ''}: each study's engine job as pavedem runs it "
-        "(resumed from its own checkpoint at the start of its loading) beside the same scene (bodies, "
-        "contacts, time step; saved from the job at the start of each block) stepped by stock YADE without "
-        f"Python engines; {result['threads']} YADE thread(s)",
+        "(resumed from its own checkpoint at the start of its loading) beside the same saved scene (bodies, "
+        f"contacts, time step) stepped by stock YADE without Python engines; {result['threads']} YADE thread(s)",
         "(ms per step: wall, median of the interleaved job / stock blocks; ratio: median of the per-block "
         "ratios, each job block against the stock block after it, by wall and by CPU time; on a loaded machine "
         "the CPU ratio is the steadier one)",
@@ -501,6 +503,17 @@ def _text(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _flag(name: str, text: str | None) -> bool:
+    """An on/off environment setting: unset, ``0`` or ``1``."""
+    if text is None or text.strip() in ("", "0"):
+        return False
+    if text.strip() == "1":
+        return True
+    from pavedem.errors import InputError
+
+    raise InputError(name, text, "0 or 1")
+
+
 def _blocks_override(text: str | None):
     """``PAVEDEM_BENCH_JOBS_BLOCKS``: ``N`` (blocks) or ``NxSTEPS`` (blocks of at least STEPS steps); None if unset."""
     if not text:
@@ -525,7 +538,9 @@ def run_bench(
     snapshot, to time a later part of the loading (the cai2013 paper runs pass more often as
     bonds near failure: 498,200 loading steps per rate, the peaks at 58-100 % of them).
     ``PAVEDEM_BENCH_JOBS_BLOCKS`` (``N`` or ``NxSTEPS``) changes the number and length of the
-    timed blocks. ``run_dir`` (default ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
+    timed blocks. ``PAVEDEM_BENCH_JOBS_SYNC=1`` starts every stock block from the job's scene at
+    the start of the job's block (default: the stock scene runs on from the snapshot; see
+    ``stock_replay.Replay`` for what each way costs the comparison). ``run_dir`` (default ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
     (the jobs are not re-run up to their loading when their parameters are unchanged).
     """
     from pavedem.yade_scripts import run_yade_job
@@ -543,8 +558,9 @@ def run_bench(
     jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s)
     rows = []
     blocks = _blocks_override(os.environ.get("PAVEDEM_BENCH_JOBS_BLOCKS"))
+    sync = _flag("PAVEDEM_BENCH_JOBS_SYNC", os.environ.get("PAVEDEM_BENCH_JOBS_SYNC"))
     for job in jobs:
-        job.skip_steps = int(skip_steps)
+        job.skip_steps, job.sync_stock = int(skip_steps), sync
         if blocks is not None:
             job.blocks, job.block_steps = blocks[0], blocks[1] or job.block_steps
         step_dir = root / re.sub(r"[^A-Za-z0-9.]+", "-", job.name).strip("-")

@@ -154,12 +154,15 @@ class Replay:
     the job has stepped at least ``block_steps`` more steps (at a chunk boundary), the stock
     scene steps the same number; ``blocks`` such pairs end the measurement.
 
-    With ``sync_file`` (the default of the job), every block of the stock scene starts from the
-    job's scene as it was when the job's block started (saved there, loaded into the stock slot,
-    Python engines dropped): without the law passes the stock scene's physics drifts from the
-    job's (on the cai2013 paper specimen at 0.00005 1/s it had lost 17 % of its interactions
-    after 8,070 steps against the job's 3 %, and stepped cheaper for it), so that an unsynced
-    ratio also measures a different scene. The save and load fall outside both timings.
+    With ``sync_file``, every block of the stock scene starts from the job's scene as it was
+    when the job's block started (saved there, loaded into the stock slot, Python engines
+    dropped; the save and load fall outside both timings). Without the law passes the stock
+    scene's physics drifts from the job's: on the cai2013 paper specimen at 0.00005 1/s it had
+    lost 17 % of its interactions after 8,070 steps against the job's 3 % and stepped cheaper for
+    it. Synced, it keeps the job's interactions, but a scene freshly loaded into a process that
+    has run a while steps slower: its InteractionLoop took 12-25 % longer than the job's on the
+    same contacts (2026-12-22, all three rates), so neither way is the same scene stepped alike;
+    the benchmark records the interactions of both either way.
     """
 
     def __init__(self, blocks: int, block_steps: int, sync_file: Path | None = None):
@@ -455,8 +458,8 @@ def run(ctx):
     ``loading_stages`` (stage names whose first chunk boundary is the snapshot), ``skip_steps``
     (optional: the snapshot at the first chunk boundary at least this many steps into the
     loading), ``stop_stages`` (stage names at which the job is stopped: its loading is over),
-    ``blocks``, ``block_steps``, ``sync_stock`` (default true: every stock block starts from the
-    job's scene at the start of the job's block; false: the stock scene runs on from the snapshot).
+    ``blocks``, ``block_steps``, ``sync_stock`` (default false: the stock scene runs on from the snapshot; true: every
+    stock block starts from the job's scene at the start of the job's block).
     The job's own checkpoint (``job/checkpoint-00001``) is kept: its scene is the snapshot. A
     later run in the same directory with the same job, parameters, seed and skip times the
     same snapshot again without re-running the job up to it (``snapshot_reused``): the way to
@@ -480,7 +483,7 @@ def run(ctx):
     # 2. resumed from that checkpoint (pavedem's resume path) beside the same scene without Python engines
     state.clear()
     folder = checkpoint.latest_checkpoint(job_dir)
-    sync_file = job_dir / "stock-sync.yade" if p.get("sync_stock", True) else None
+    sync_file = job_dir / "stock-sync.yade" if p.get("sync_stock", False) else None
     replay = Replay(p["blocks"], p["block_steps"], sync_file=sync_file)
     replay.snapshot = dict(snapshot, file=str(folder.relative_to(ctx.run_dir) / checkpoint.SCENE_FILE), reused=reused)
     second = BenchContext(p["job_params"], job_dir, seed, *stages, replay=replay)
