@@ -80,7 +80,7 @@ def find_yade(required: bool = True) -> EngineInfo:
     path = _which("yade")
     info = EngineInfo("yade", path)
     if path:
-        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=60).stdout
+        out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=60, env=yade_env()).stdout
         m = re.search(r"Yade version:\s*(\S+)", out)
         info.version = m.group(1) if m else out.strip().splitlines()[0] if out.strip() else None
     return _require(info) if required else info
@@ -118,7 +118,7 @@ import json, sys
 import numpy
 try:
     import scipy.spatial; scipy_version, scipy_file = scipy.__version__, scipy.__file__
-except ImportError:
+except Exception:  # ImportError, or a binary mismatch with this numpy (ValueError, AttributeError)
     scipy_version = scipy_file = None
 from yade import config
 print("@@probe " + json.dumps({"python": sys.version.split()[0], "python_executable": sys.executable,

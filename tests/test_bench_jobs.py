@@ -64,6 +64,32 @@ def test_summary_of_a_replay_medians_ratio_and_breakdown():
     assert [r["share"] for r in s["breakdown"]] == sorted((r["share"] for r in s["breakdown"]), reverse=True)
 
 
+def test_interactions_over_the_blocks_are_steps_weighted_and_old_replays_still_summarise():
+    from pavedem.yade_scripts.bench_jobs import _interactions_line
+
+    old = summarise_replay("x", _replay())  # a replay.json written before the counts were recorded
+    assert old["n_interactions_mean_job"] is None and old["block_interactions_at_start"] == []
+    assert not old["stock_synced_each_block"] and old["stock_syncs"] == 0
+    assert "not recorded" in _interactions_line(old)
+    blocks = _replay()["blocks"]
+    counts = [(20, 20, 18, 14), (18, 14, 16, 10)]  # start job, start stock, end job, end stock
+    for b, (sj, ss, ej, es) in zip(blocks, counts):
+        b.update(
+            n_interactions_start=sj,
+            n_interactions_start_stock=ss,
+            n_interactions_end_job=ej,
+            n_interactions_end_stock=es,
+        )
+    new = summarise_replay("x", _replay(blocks=blocks, stock_synced_each_block=False))
+    # 100 steps at (20 + 18) / 2 and 300 at (18 + 16) / 2 for the job; (20 + 14) / 2 and (14 + 10) / 2 for stock
+    assert new["n_interactions_mean_job"] == pytest.approx((100 * 19 + 300 * 17) / 400)
+    assert new["n_interactions_mean_stock"] == pytest.approx((100 * 17 + 300 * 12) / 400)
+    assert new["block_interactions_at_start"] == [[20, 20], [18, 14]]
+    assert "ran on from the snapshot" in _interactions_line(new)
+    synced = summarise_replay("x", _replay(blocks=blocks, stock_synced_each_block=True, stock_syncs=2))
+    assert synced["stock_syncs"] == 2 and "started from the job's scene" in _interactions_line(synced)
+
+
 def test_a_replay_without_blocks_is_refused():
     with pytest.raises(ValueError, match="no block"):
         summarise_replay("x", _replay(blocks=[]))
@@ -118,6 +144,7 @@ def test_bench_jobs_quick_json(tmp_path, monkeypatch, capsys):
         # synced: every stock block started from the job's scene at the start of the job's block
         assert j["stock_synced_each_block"] and len(j["block_interactions_at_start"]) == j["blocks"]
         assert all(job == stock > 0 for job, stock in j["block_interactions_at_start"]), j["name"]
+        assert j["stock_syncs"] == j["blocks"]
         # and YADE's own bonded law does the stepping in both, with no Python engine left in the stock one
         assert j["law_functors_stock"] == j["law_functors_job"] == ["Law2_ScGeom6D_CohFrictPhys_CohesionMoment"]
         assert j["n_python_engines_stock"] == 0 and j["n_python_engines_job"] == len(j["dropped_engines"]) >= 1
@@ -147,8 +174,8 @@ def test_bench_jobs_quick_json(tmp_path, monkeypatch, capsys):
 def test_a_second_run_in_the_same_directory_re_times_the_same_snapshot(tmp_path, monkeypatch):
     from pavedem.yade_scripts.bench_jobs import run_bench
 
-    monkeypatch.delenv("PAVEDEM_BENCH_JOBS_BLOCKS", raising=False)
-    monkeypatch.delenv("PAVEDEM_BENCH_JOBS_SYNC", raising=False)
+    for name in ("BLOCKS", "SYNC", "SKIP_STEPS"):
+        monkeypatch.delenv(f"PAVEDEM_BENCH_JOBS_{name}", raising=False)
     first = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])["jobs"][0]
     again = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])["jobs"][0]
     assert not first["snapshot_reused"] and again["snapshot_reused"]

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pavedem.engines import yade_env
 from pavedem.errors import RunFailedError
 from pavedem.yade_scripts import run_yade_job
 from pavedem.yade_scripts.reader import read_csv, read_records
@@ -564,6 +565,7 @@ def _yade_script(tmp_path: Path, name: str, body: str) -> Path:
     proc = subprocess.run(
         ["yade", "-n", "-x", "script.py"],
         cwd=work,
+        env=yade_env(),
         capture_output=True,
         text=True,
         timeout=300,

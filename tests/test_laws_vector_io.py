@@ -63,12 +63,17 @@ print("@@result " + json.dumps(out))
 
 
 def test_bulk_vector_reads_and_writes_are_bit_exact(tmp_path):
-    from pavedem.engines import require_yade
+    from pavedem.engines import require_yade, yade_env
 
     script = tmp_path / "vector_io.py"
     script.write_text(SCRIPT.format(root=str(ROOT)))
     proc = subprocess.run(
-        [require_yade().path, "-n", "-x", "-j1", str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path
+        [require_yade().path, "-n", "-x", "-j1", str(script)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+        env=yade_env(),
     )
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("@@result ")]
     assert proc.returncode == 0 and lines, proc.stdout[-2000:] + proc.stderr[-2000:]

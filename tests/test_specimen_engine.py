@@ -9,6 +9,7 @@ import pytest
 
 from pavedem.config.meshes import resolve_templates
 from pavedem.config.specimen import SpecimenConfig
+from pavedem.engines import yade_env
 from pavedem.yade_scripts import run_yade_job
 from pavedem.yade_scripts.reader import read_json
 from pavedem.yade_scripts.runtime.specimen.bodies import PHASES, load_bodies
@@ -179,6 +180,7 @@ def test_killed_specimen_run_resumes(tmp_path, cai_runs):
         start_new_session=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        env=yade_env(),
     )
     pointer = run_dir / "checkpoint.json"
     deadline = time.time() + 120

@@ -20,11 +20,12 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time
 from pathlib import Path
+
+from pavedem.engines import yade_env
 
 __all__ = [
     "run_bench",
@@ -88,7 +89,7 @@ def measure_zone_updates(
 
 
 def _measure_in_child(python: str, n_steps: int) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(_REPO_ROOT), **{v: "1" for v in _THREAD_VARS})
+    env = yade_env(PYTHONPATH=str(_REPO_ROOT), **{v: "1" for v in _THREAD_VARS})  # the caller's Python settings out
     code = f"import json; from pavedem.fdm.bench import measure_zone_updates as m; print(json.dumps(m({n_steps})))"
     out = subprocess.run(
         [python, "-c", code], env=env, cwd=str(_REPO_ROOT), capture_output=True, text=True, timeout=600, check=True

@@ -367,6 +367,7 @@ def summarise_replay(name: str, replay: dict) -> dict:
         "n_interactions_mean_stock": mean_interactions("n_interactions_start_stock", "n_interactions_end_stock"),
         "block_interactions_at_start": [[b["n_interactions_start"], b["n_interactions_start_stock"]] for b in counted],
         "stock_synced_each_block": bool(replay.get("stock_synced_each_block", False)),
+        "stock_syncs": int(replay.get("stock_syncs", 0)),
         "dt_s": snap["dt_s"],
         "dt_s_job_resumed": job["dt_s"],
         "dt_s_stock": stock["dt_s"],
@@ -540,7 +541,8 @@ def run_bench(
     ``PAVEDEM_BENCH_JOBS_BLOCKS`` (``N`` or ``NxSTEPS``) changes the number and length of the
     timed blocks. ``PAVEDEM_BENCH_JOBS_SYNC=1`` starts every stock block from the job's scene at
     the start of the job's block (default: the stock scene runs on from the snapshot; see
-    ``stock_replay.Replay`` for what each way costs the comparison). ``run_dir`` (default ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
+    ``stock_replay.Replay`` for what each way costs the comparison). ``run_dir`` (default
+    ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
     (the jobs are not re-run up to their loading when their parameters are unchanged).
     """
     from pavedem.yade_scripts import run_yade_job
@@ -555,10 +557,11 @@ def run_bench(
     run_dir = run_dir or os.environ.get("PAVEDEM_BENCH_JOBS_RUN_DIR") or None
     root = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="pavedem-bench-jobs-"))
     timeout_s = 1800.0 if quick else 6 * 3600.0
-    jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s)
-    rows = []
+    # the settings are checked before any specimen is built
     blocks = _blocks_override(os.environ.get("PAVEDEM_BENCH_JOBS_BLOCKS"))
     sync = _flag("PAVEDEM_BENCH_JOBS_SYNC", os.environ.get("PAVEDEM_BENCH_JOBS_SYNC"))
+    jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s)
+    rows = []
     for job in jobs:
         job.skip_steps, job.sync_stock = int(skip_steps), sync
         if blocks is not None:

@@ -11,6 +11,7 @@ import re
 import time
 from contextlib import contextmanager
 from pathlib import Path
+from typing import NamedTuple
 
 from pavedem.yade_scripts.runtime import checkpoint, files, loop, state
 from pavedem.yade_scripts.runtime.context import Context
@@ -108,12 +109,6 @@ def _engine_times(engines) -> list:
     ]
 
 
-def _engine_times_of_current() -> list:
-    from yade import O
-
-    return _engine_times(O.engines)
-
-
 def _own_timers() -> dict:
     """Wall seconds the runtime's own engines have counted so far: law passes, sensor exchanges."""
     out = {}
@@ -144,6 +139,16 @@ def _counts() -> dict:
     }
 
 
+class _Block(NamedTuple):
+    """Where the job's open block started: its step, clocks and real interactions (job, stock)."""
+
+    iter0: int
+    wall0_s: float
+    cpu0_s: float
+    n_real: int
+    n_real_stock: int
+
+
 class Replay:
     """The measurement: the job resumed from its checkpoint beside the stock scene, in turns.
 
@@ -156,19 +161,19 @@ class Replay:
 
     With ``sync_file``, every block of the stock scene starts from the job's scene as it was
     when the job's block started (saved there, loaded into the stock slot, Python engines
-    dropped; the save and load fall outside both timings). Without the law passes the stock
-    scene's physics drifts from the job's: on the cai2013 paper specimen at 0.00005 1/s it had
-    lost 17 % of its interactions after 8,070 steps against the job's 3 % and stepped cheaper for
-    it. Synced, it keeps the job's interactions, but a scene freshly loaded into a process that
-    has run a while steps slower: its InteractionLoop took 12-25 % longer than the job's on the
-    same contacts (2026-12-22, all three rates), so neither way is the same scene stepped alike;
-    the benchmark records the interactions of both either way.
+    dropped; the save and load fall outside both timings; the stock scene's warm-up is then
+    skipped, since the first block replaces it). Without it the stock scene runs on from the
+    snapshot and its physics, without the law passes, can drift from the job's (fewer
+    interactions as bonds break sooner); synced, each stock block is a scene freshly loaded into
+    a process that has run a while. Each block records the real interactions of both scenes, so
+    the drift is in the results either way (measurements: docs/verification.md, Speed).
     """
 
     def __init__(self, blocks: int, block_steps: int, sync_file: Path | None = None):
         self.blocks, self.block_steps = int(blocks), int(block_steps)
         self.sync_file = Path(sync_file) if sync_file is not None else None
-        self._stock_times: dict = {}  # (engine, label) -> [seconds, count] of stock scenes replaced by a sync
+        # (position, engine, label) -> [seconds, count] of the stock scenes a sync replaced
+        self._stock_times: dict = {}
         self.syncs = 0
         self.timers = PythonTimers()
         self.snapshot = None
@@ -224,8 +229,8 @@ class Replay:
         O.save(str(self.sync_file))
         O.switchToScene(stock_scene)
         try:
-            for e in _engine_times(O.engines):
-                acc = self._stock_times.setdefault((e["engine"], e["label"]), [0.0, 0])
+            for k, e in enumerate(_engine_times(O.engines)):
+                acc = self._stock_times.setdefault((k, e["engine"], e["label"]), [0.0, 0])
                 acc[0] += e["exec_time_s"]
                 acc[1] += e["exec_count"]
             self._load_without_python(self.sync_file)
@@ -234,12 +239,22 @@ class Replay:
         self.syncs += 1
 
     def _stock_engine_times(self) -> list:
-        """The stock engines' times over every stock scene of the measurement (current scene last)."""
-        rows = _engine_times_of_current()
-        for row in rows:
-            seconds, count = self._stock_times.get((row["engine"], row["label"]), (0.0, 0))
+        """The stock engines' times summed over every stock scene of the measurement.
+
+        Called in the stock scene. Engines are matched by position, type and label (every
+        reload has the same engine list); one a reload lost would still be listed.
+        """
+        from yade import O
+
+        rows = _engine_times(O.engines)
+        stored = dict(self._stock_times)
+        for k, row in enumerate(rows):
+            seconds, count = stored.pop((k, row["engine"], row["label"]), (0.0, 0))
             row["exec_time_s"] += seconds
             row["exec_count"] += count
+        rows += [
+            {"engine": e, "label": lab, "exec_time_s": t, "exec_count": c} for (_, e, lab), (t, c) in stored.items()
+        ]
         return rows
 
     # -- called by the job's context at its chunk and stage ends -------------------------------
@@ -250,7 +265,8 @@ class Replay:
         now, cpu = time.perf_counter(), time.process_time()
         if self._block is None:
             self.warmup_steps = int(O.iter) - self.job_at_load["iter"]
-            self._step_stock(self.warmup_steps)  # warms the caches (a synced block reloads its scene)
+            if self.sync_file is None:  # synced, the first block replaces the stock scene anyway
+                self._step_stock(self.warmup_steps)
             O.timingEnabled = True
             for scene in self._scenes:
                 O.switchToScene(scene)
@@ -263,7 +279,7 @@ class Replay:
             self._own0 = _own_timers()
             self._start_block()
             return
-        if int(O.iter) - self._block[0] < self.block_steps:
+        if int(O.iter) - self._block.iter0 < self.block_steps:
             return
         self._close_block(now, cpu)
         if len(self.rows) >= self.blocks:
@@ -275,7 +291,7 @@ class Replay:
         """The job reached ``name`` (its loading is over): close the open block and stop."""
         from yade import O
 
-        if self._block is not None and int(O.iter) > self._block[0]:
+        if self._block is not None and int(O.iter) > self._block.iter0:
             self._close_block(time.perf_counter(), time.process_time())
         self.stop_reason = f"the job reached its stage {name!r}"
         raise _Finished(self.stop_reason)
@@ -291,7 +307,7 @@ class Replay:
         n_stock = int(O.interactions.countReal())
         O.switchToScene(job_scene)
         n = int(O.interactions.countReal())
-        self._block = (int(O.iter), time.perf_counter(), time.process_time(), n, n_stock)
+        self._block = _Block(int(O.iter), time.perf_counter(), time.process_time(), n, n_stock)
 
     def _step_stock(self, steps: int) -> tuple:
         """Step the stock scene ``steps`` steps; its wall and CPU seconds and real interactions after."""
@@ -304,28 +320,28 @@ class Replay:
             t1, c1 = time.perf_counter(), time.process_time()
             for _ in range(steps):
                 step()
-            wall, cpu = time.perf_counter() - t1, time.process_time() - c1
-            return wall, cpu, int(O.interactions.countReal())
+            wall_s, cpu_s = time.perf_counter() - t1, time.process_time() - c1
+            return wall_s, cpu_s, int(O.interactions.countReal())
         finally:
             O.switchToScene(job_scene)
 
-    def _close_block(self, now: float, cpu: float) -> None:
+    def _close_block(self, now_s: float, cpu_s: float) -> None:
         from yade import O
 
-        iter0, t0, c0, n0, n0_stock = self._block
-        steps = int(O.iter) - iter0
+        b = self._block
+        steps = int(O.iter) - b.iter0
         n_job = int(O.interactions.countReal())
-        wall, cpu_s, n_stock = self._step_stock(steps)
+        stock_wall_s, stock_cpu_s, n_stock = self._step_stock(steps)
         self.rows.append(
             {
                 "steps": steps,
-                "job_wall_s": now - t0,
-                "job_cpu_s": cpu - c0,
-                "stock_wall_s": wall,
-                "stock_cpu_s": cpu_s,
+                "job_wall_s": now_s - b.wall0_s,
+                "job_cpu_s": cpu_s - b.cpu0_s,
+                "stock_wall_s": stock_wall_s,
+                "stock_cpu_s": stock_cpu_s,
                 # real interactions when the block started (both scenes alike when synced) and ended
-                "n_interactions_start": n0,
-                "n_interactions_start_stock": n0_stock,
+                "n_interactions_start": b.n_real,
+                "n_interactions_start_stock": b.n_real_stock,
                 "n_interactions_end_job": n_job,
                 "n_interactions_end_stock": n_stock,
             }
@@ -355,6 +371,8 @@ class Replay:
         O.switchToScene(job_scene)
         out["stock_synced_each_block"] = self.sync_file is not None
         out["stock_syncs"] = self.syncs
+        if self.sync_file is not None:
+            self.sync_file.unlink(missing_ok=True)  # the last block's scene: of no further use
         ext = state.registered().get("laws")
         now = _own_timers()
         out["own_timers_s"] = {k: now[k] - self._own0.get(k, 0.0) for k in now}
