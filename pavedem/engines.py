@@ -13,6 +13,7 @@ import threading
 from dataclasses import asdict, dataclass, field
 from functools import cache
 
+from pavedem.engine_env import yade_env
 from pavedem.errors import EngineMissingError, SetupError
 
 __all__ = [
@@ -125,20 +126,6 @@ print("@@probe " + json.dumps({"python": sys.version.split()[0], "python_executa
       "numpy": numpy.__version__, "numpy_file": numpy.__file__, "scipy": scipy_version, "scipy_file": scipy_file,
       "features": list(config.features)}))
 """
-
-
-# Python settings of the caller that must not reach YADE, which runs Debian's /usr/bin/python3 with
-# Debian's numpy and scipy: PYTHONPATH/PYTHONHOME would put another interpreter's packages first, and
-# VIRTUAL_ENV (set by `source .venv/bin/activate`) makes YADE's IPython add the virtual environment's
-# site-packages, whose numpy/scipy do not match Debian's (scipy then fails to import in every job).
-_CALLER_PYTHON_VARS = ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")
-
-
-def yade_env(**extra: str) -> dict:
-    """The environment for a YADE process: the caller's, without its Python settings, plus ``extra``."""
-    env = {k: v for k, v in os.environ.items() if k not in _CALLER_PYTHON_VARS}
-    env.update(extra)
-    return env
 
 
 @cache

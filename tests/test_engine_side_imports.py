@@ -50,9 +50,9 @@ def test_imports_under_system_python_isolated(module):
 
 # -- the boundary as structure: what engine-side code may import, anywhere in a module -------
 # modules both sides import: the package roots (their driver-side attributes load lazily, on the
-# driver only) and two small standard-library modules, checked by the same rule below
-SHARED = {"pavedem", "pavedem.yade_scripts", "pavedem.errors", "pavedem.verification"}
-SHARED_FILES = ("pavedem/errors.py", "pavedem/verification.py")
+# driver only) and three small standard-library modules, checked by the same rule below
+SHARED = {"pavedem", "pavedem.yade_scripts", "pavedem.errors", "pavedem.verification", "pavedem.engine_env"}
+SHARED_FILES = ("pavedem/errors.py", "pavedem/verification.py", "pavedem/engine_env.py")
 THIRD_PARTY_IN_YADE = {"numpy", "scipy", "yade", "minieigen"}  # what Debian's YADE Python has
 
 

@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from pavedem.engines import yade_env
+from pavedem.engine_env import yade_env
 
 __all__ = [
     "run_bench",

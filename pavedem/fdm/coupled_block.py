@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pavedem.engines import yade_env
+from pavedem.engine_env import yade_env
 from pavedem.errors import EngineMissingError, RunFailedError
 from pavedem.fdm.coupling import SensorCoupling, alongside_mask
 from pavedem.fdm.grid import o_grid_for_spacing
