@@ -6,7 +6,8 @@
 # scene without any Python engine (law passes, sensor exchange, platen drive); then job blocks and
 # stock blocks of the same number of steps alternate, so that other load on the machine falls on
 # both alike (with PAVEDEM_BENCH_JOBS_SYNC=1 each stock block starts from the job's scene at the
-# start of the job's block). ms per step: the median over the blocks; ratio: the median of the per-block ratios.
+# start of the job's block). ms per step: the median over the blocks; ratio: the median of the
+# per-block ratios.
 
 from __future__ import annotations
 

@@ -476,8 +476,8 @@ def run(ctx):
     ``loading_stages`` (stage names whose first chunk boundary is the snapshot), ``skip_steps``
     (optional: the snapshot at the first chunk boundary at least this many steps into the
     loading), ``stop_stages`` (stage names at which the job is stopped: its loading is over),
-    ``blocks``, ``block_steps``, ``sync_stock`` (default false: the stock scene runs on from the snapshot; true: every
-    stock block starts from the job's scene at the start of the job's block).
+    ``blocks``, ``block_steps``, ``sync_stock`` (default false: the stock scene runs on from the
+    snapshot; true: every stock block starts from the job's scene at the start of the job's block).
     The job's own checkpoint (``job/checkpoint-00001``) is kept: its scene is the snapshot. A
     later run in the same directory with the same job, parameters, seed and skip times the
     same snapshot again without re-running the job up to it (``snapshot_reused``): the way to
