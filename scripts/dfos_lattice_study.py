@@ -10,6 +10,8 @@ the same command continues; a run cut off mid-way also continues with ``pavedem 
 
 The report collects the finished runs: per seed the coefficient, the beams' effective moduli and
 loads at the last stage; per configuration mean and spread; a figure of both against ball size.
+Seeds already in the output's ``seeds.csv`` and not under ``ROOT`` are kept (runs do not outlive
+their machine; the committed table does).
 """
 
 from __future__ import annotations
@@ -269,8 +271,42 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
         w.writerows(rows)
 
 
+_CSV_INTS = ("seed", "particles_condition_I", "particles_condition_II", "steps_condition_I")
+
+
+def kept_rows(path: Path, fresh: list[dict]) -> list[dict]:
+    """Rows of an earlier report's ``seeds.csv`` whose (config, seed) is not among ``fresh``.
+
+    A run directory does not outlive its machine, so the report keeps the seeds it reported
+    before: a configuration run on another machine (or session) stays in the tables and figure.
+    """
+    if not path.is_file():
+        return []
+    have = {(r["config"], int(r["seed"])) for r in fresh}
+    kept = []
+    with open(path, newline="") as f:
+        for raw in csv.DictReader(f):
+            if raw["config"] not in CONFIGS or (raw["config"], int(raw["seed"])) in have:
+                continue
+            row = {}
+            for key, value in raw.items():
+                if key in ("config", "lattice"):
+                    row[key] = value
+                elif key == "quasi_static":
+                    row[key] = value == "True"
+                elif key in _CSV_INTS:
+                    row[key] = int(value)
+                else:
+                    row[key] = float(value)
+            kept.append(row)
+    return kept
+
+
 def report(root: Path, out: Path) -> int:
     rows = collect(root)
+    rows += kept_rows(out / "seeds.csv", rows)
+    order = list(CONFIGS)
+    rows.sort(key=lambda r: (order.index(r["config"]), r["seed"]))
     if not rows:
         print(f"no finished lattice runs under {root / 'dfos-4pb'}", file=sys.stderr)
         return 1
