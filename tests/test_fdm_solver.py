@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pavedem.errors import RunFailedError
+from pavedem.errors import InputError, RunFailedError
 from pavedem.fdm import ElasticMaterial, FDMSolver, box_grid, o_grid
 from pavedem.fdm.readout import core_axial_strain
 from pavedem.fdm.verify import end_face_forces, run_checks
@@ -155,3 +155,49 @@ def test_interface_springs_share_the_load_with_the_bar():
     solver.solve_static(1e-9)
     expected = force / (mat.modulus_pa * area / length + k_tot)
     np.testing.assert_allclose(solver.displacement_m[end, 2], expected, rtol=1e-6)
+
+
+def _kicked(grid, **kw):
+    solver = FDMSolver(grid, MAT, **kw)
+    solver.velocity_m_s = np.random.default_rng(3).normal(size=(grid.n_points, 3)) * 1e-3
+    return solver
+
+
+@pytest.mark.parametrize("grid", _grids(), ids=["box", "o-grid"])
+def test_exact_stable_step_is_the_central_difference_limit(grid):
+    # 2 / omega_max is where central differences turn unstable: just below it an undamped free
+    # grid keeps its energy, just above it the highest mode grows without bound
+    bound = FDMSolver(grid, MAT).stable_time_step_s
+    exact = FDMSolver(grid, MAT, stable_step="exact").stable_time_step_s
+    assert exact > 1.1 * bound  # Gershgorin is conservative (1.3-1.4x on the DFOS grids)
+    below = _kicked(grid, stable_step="exact")
+    e0 = below.kinetic_energy_j()
+    below.time_step_s = 0.98 * exact
+    below.step(5000)
+    assert below.kinetic_energy_j() < 2.0 * e0
+    above = _kicked(grid, stable_step="exact")
+    above.time_step_s = 1.03 * exact
+    with pytest.raises(RunFailedError, match="unstable by step"):
+        above.step(5000)
+
+
+def test_exact_stable_step_includes_the_interface_springs_and_the_mass_factor():
+    grid = box_grid(4e-3, 4e-3, 20e-3, 2, 2, 10)
+    solver = FDMSolver(grid, MAT, stable_step="exact")
+    free = solver.stable_time_step_s
+    end = grid.end_points("end")
+    solver.set_interface_springs(solver.point_index(end), np.full(len(end), 2.0e7))
+    with_springs = solver.stable_time_step_s
+    assert with_springs < free
+    solver.scale_mass(4.0)
+    assert solver.stable_time_step_s == pytest.approx(2.0 * with_springs, rel=1e-12)
+    # the springs' limit is the true one too: above it the grid blows up
+    solver.velocity_m_s = np.random.default_rng(3).normal(size=(grid.n_points, 3)) * 1e-3
+    solver.time_step_s = 1.03 * solver.stable_time_step_s
+    with pytest.raises(RunFailedError, match="unstable by step"):
+        solver.step(5000)
+
+
+def test_unknown_stable_step_is_refused_by_name():
+    with pytest.raises(InputError, match="sensor.stable_step"):
+        FDMSolver(box_grid(4e-3, 4e-3, 20e-3, 2, 2, 4), MAT, stable_step="guess")

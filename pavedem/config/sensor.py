@@ -58,6 +58,17 @@ class SensorConfig(StrictModel):
         description="scale the sensor's masses so one FDM step spans an exchange instead of sub-cycling "
         "(quasi-static runs only; statics unchanged, but the sensor settles later than the beam)",
     )
+    mass_factor: float = Field(
+        1.0,
+        ge=1.0,
+        description="multiply the sensor's masses by this factor (quasi-static runs only): the FDM sub-step "
+        "grows by its square root; statics unchanged",
+    )
+    stable_step: Literal["bound", "exact"] = Field(
+        "exact",
+        description="the FDM sub-step: 'exact' from the sensor's largest eigenfrequency (Lanczos; 1.3-1.4x "
+        "longer, so fewer sub-steps), 'bound' from Gershgorin's bound on it (rigorous without iteration)",
+    )
     ofdr: OfdrConfig = OfdrConfig()
 
     @model_validator(mode="after")

@@ -32,6 +32,15 @@
 # step, so every degree of freedom has the same stable step. Interface springs add k_i to
 # r_i. ``scale_mass`` multiplies every mass by a factor (quasi-static coupling only).
 #
+# ``stable_step="exact"`` uses the limit itself, dt_crit = 2 / omega_max with omega_max^2 the
+# largest eigenvalue of M^-1 (K + K_springs), found by Lanczos iteration (scipy's eigsh on the
+# symmetric M^-1/2 (K + K_springs) M^-1/2, one internal-force evaluation per iteration: 80
+# iterations, 0.06 s for the 12,423 degrees of freedom of the quick DFOS grid). The bound is
+# 1.30x (quick grid), 1.33x (medium) and 1.43x (paper grid) below it, so the exact step takes that
+# many fewer sub-steps for the same interval. Both are computed with every degree of freedom
+# free: fixing some can only lower omega_max (eigenvalue interlacing), so the step stays stable
+# whatever the boundary conditions.
+#
 # Assumptions and limits: small strain (the grid coordinates are not updated: FLAC's
 # small-strain mode; fine for sensor strains of order 1e-3); linear elastic isotropic
 # material; no gravity unless given as external forces; rigid-body modes must be removed by
@@ -74,7 +83,11 @@ class FDMSolver:
         Scale nodal masses so that every degree of freedom has the same stable step
         (static solves only: the dynamics are no longer physical).
     safety_factor : float
-        Fraction of the Gershgorin stable step used as the time step.
+        Fraction of the stable step used as the time step.
+    stable_step : {"bound", "exact"}
+        "bound": Gershgorin's bound on omega_max (rigorous, no iteration); "exact": the largest
+        eigenvalue of M^-1 K by Lanczos iteration (the central-difference limit; 1.3-1.4x the
+        bound's step on the DFOS grids).
     """
 
     def __init__(
@@ -84,6 +97,7 @@ class FDMSolver:
         local_damping: float = 0.0,
         density_scaling: bool = False,
         safety_factor: float = 0.9,
+        stable_step: str = "bound",
     ):
         if not isinstance(grid, ExtrudedGrid):
             raise InputError("sensor.grid", type(grid).__name__, "an ExtrudedGrid (box_grid or o_grid)")
@@ -93,6 +107,9 @@ class FDMSolver:
             raise InputError("sensor.local_damping", local_damping, "a coefficient 0 <= alpha < 1")
         if not 0.0 < safety_factor <= 1.0:
             raise InputError("sensor.safety_factor", safety_factor, "a fraction 0 < f <= 1")
+        if stable_step not in ("bound", "exact"):
+            raise InputError("sensor.stable_step", stable_step, '"bound" (Gershgorin) or "exact" (eigenvalue)')
+        self.stable_step = stable_step
         self.grid = grid
         self.material = material
         self.local_damping = float(local_damping)
@@ -119,7 +136,9 @@ class FDMSolver:
         row_abs = np.abs(ops["stiffness"]).sum(axis=2).reshape(n_t, n_k, 24)
         self.physical_mass_kg = self._assemble(mass_e.transpose(0, 2, 1))
         self._row_abs = self._assemble(row_abs.transpose(0, 2, 1))
-        self.stable_time_step_s = float(2.0 * np.sqrt(np.min(self.physical_mass_kg / self._row_abs)))
+        self.mass_kg = self.physical_mass_kg
+        self._springs = None  # (index, stiffness per dof, anchor displacements)
+        self.stable_time_step_s = self._stable_step_s(self._row_abs)
         # Local damping multiplies a force opposing the motion by up to (1 + alpha), which acts
         # as a stiffer spring: the step shrinks by 1 / sqrt(1 + alpha) to stay stable.
         self.time_step_s = safety_factor * self.stable_time_step_s / np.sqrt(1.0 + self.local_damping)
@@ -135,7 +154,6 @@ class FDMSolver:
         self.time_s = 0.0
         self.steps_done = 0
         self.safety_factor = float(safety_factor)
-        self._springs = None  # (index, stiffness per dof, anchor displacements)
 
     # ----------------------------------------------------------------- interface springs
     def set_interface_springs(self, index, stiffness_n_m) -> float:
@@ -155,11 +173,40 @@ class FDMSolver:
         self._springs = (index, k, self._u[index].copy())
         row_abs = self._row_abs.copy()
         np.add.at(row_abs, index, k)
-        self.stable_time_step_s = float(2.0 * np.sqrt(np.min(self.mass_kg / row_abs)))
+        self.stable_time_step_s = self._stable_step_s(row_abs)
         self.time_step_s = min(
             self.time_step_s, self.safety_factor * self.stable_time_step_s / np.sqrt(1.0 + self.local_damping)
         )
         return self.stable_time_step_s
+
+    def _stable_step_s(self, row_abs: np.ndarray) -> float:
+        """2 / omega_max (s) with the current masses and springs: bounded (Gershgorin) or exact.
+
+        ``row_abs``: the element-wise absolute row sums of K + K_springs (state layout).
+        """
+        bound = float(2.0 * np.sqrt(np.min(self.mass_kg / row_abs)))
+        if self.stable_step == "bound":
+            return bound
+        from scipy.sparse.linalg import ArpackNoConvergence, LinearOperator, eigsh
+
+        inv_sqrt_m = 1.0 / np.sqrt(self.mass_kg)
+        shape, n = self._shape, self.mass_kg.size
+        springs = np.zeros(shape)
+        if self._springs is not None:
+            np.add.at(springs, self._springs[0], self._springs[1])
+
+        def matvec(x):  # M^-1/2 (K + K_springs) M^-1/2 x, K x = -F_int(x)
+            y = x.reshape(shape) * inv_sqrt_m
+            return ((springs * y - self._internal_force(y)) * inv_sqrt_m).reshape(-1)
+
+        op = LinearOperator((n, n), matvec=matvec, dtype=float)
+        try:
+            lam = eigsh(op, k=1, which="LA", tol=1e-8, v0=np.ones(n), return_eigenvectors=False)[0]
+        except ArpackNoConvergence:
+            return bound  # the rigorous bound is always safe
+        # Lanczos' Ritz value approaches omega_max^2 from below (to within tol; the safety factor
+        # covers that); the bound is a floor the exact step can never be under
+        return max(bound, float(2.0 / np.sqrt(lam)))
 
     def scale_mass(self, factor: float) -> None:
         """Multiply every grid-point mass by ``factor`` (>= 1): the stable step grows by sqrt(factor).

@@ -57,6 +57,8 @@ def sensor_job_params(case) -> dict:
         "axial_spacing_m": s.grid.axial_spacing_m,
         "exchange_every": s.exchange_every_steps,
         "mass_scaling": s.mass_scaling,
+        "stable_step": s.stable_step,
+        "mass_factor": s.mass_factor,
     }
 
 

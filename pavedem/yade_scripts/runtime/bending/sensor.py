@@ -81,7 +81,8 @@ class EmbeddedSensor:
     spec : dict
         ``section``, ``diameter_m`` / ``width_m`` / ``height_m``, ``length_m``, ``x0_m``
         (start of the sensor), ``y_m`` and ``z_m`` (its axis), ``modulus_pa``, ``poisson``,
-        ``density_kg_m3``, ``zones_across``, ``axial_spacing_m``.
+        ``density_kg_m3``, ``zones_across``, ``axial_spacing_m``, ``mass_scaling``, and (sent
+        since 2026-12-24) ``stable_step`` and ``mass_factor``.
     damping : float
         FLAC local damping of the sensor solver (the beam's quasi-static damping).
     exchange_every : int
@@ -89,11 +90,17 @@ class EmbeddedSensor:
     """
 
     def __init__(self, spec: dict, damping: float, exchange_every: int = 1, log_path=None):
-        # quasi-static runs only (the bending test proves each stage static): the sensor's masses
-        # are scaled so that one FDM step spans the exchange interval (statics unchanged)
+        # the sensor sub-cycles over each exchange interval; spec["mass_factor"] > 1 (quasi-static runs
+        # only, the bending test proves each stage static) lengthens its sub-step, spec["mass_scaling"]
+        # makes one sub-step span the interval (statics unchanged either way)
         self.spec = dict(spec)
         material = ElasticMaterial(spec["modulus_pa"], spec["poisson"], spec["density_kg_m3"])
-        self.solver = FDMSolver(sensor_grid(spec), material, local_damping=damping)
+        # runs started before 2026-12-24 sent no stable_step: they resume with the bound they began with
+        self.solver = FDMSolver(
+            sensor_grid(spec), material, local_damping=damping, stable_step=spec.get("stable_step", "bound")
+        )
+        if spec.get("mass_factor", 1.0) > 1.0:  # quasi-static runs only: statics unchanged
+            self.solver.scale_mass(float(spec["mass_factor"]))
         self.coupling = SensorCoupling(
             self.solver,
             origin_m=(spec["x0_m"], spec["y_m"], spec["z_m"]),

@@ -423,10 +423,23 @@ def _report(ctx, p):
         )
     b = ctx.store["stage_result:build"]
     ext = state.registered().get("laws")
+    sensor = state.registered().get("sensor")
+    fdm = None
+    if sensor is not None:
+        c, solver = sensor.coupling, sensor.solver
+        fdm = {
+            "stable_step": solver.stable_step,
+            "stable_time_step_s": solver.stable_time_step_s,  # with the mass factor and the interface springs
+            "substeps_per_exchange": int(getattr(c, "last_substeps", 0)),
+            "substep_s": solver.time_step_s,
+            "mass_factor": float(np.mean(solver.mass_kg / solver.physical_mass_kg)),
+            "exchanges": int(c.exchanges),
+        }
     ctx.write_json(
         "summary.json",
         {
             "laws": ext.summary() if ext is not None else None,
+            "sensor_fdm": fdm,
             "n_sensor_bonds": b.get("n_sensor_bonds", 0),
             "n_spheres": b["n_spheres"],
             "n_bonds": b["n_bonds"],
