@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -100,3 +101,48 @@ def test_workers_run_the_conditions_side_by_side_with_the_same_results(tiny_run,
 def test_workers_below_one_are_refused(tmp_path):
     code = main(["reproduce", "dfos-4pb", "--root", str(tmp_path), "--workers", "0", "--no-progress"])
     assert code == 2 and not any(tmp_path.iterdir())
+
+
+def test_the_sensor_speed_ups_keep_the_former_defaults_results(tiny_run, tmp_path, tiny_beam_overrides):
+    """The default FDM sub-step (``sensor.stable_step = "exact"``, from the sensor's largest
+    eigenfrequency, and ``sensor.mass_factor = 4``) is a speed-up only (issue 16): fewer sub-steps
+    per exchange than the former default (Gershgorin's bound, the sensor at its own mass),
+    Condition I untouched, and Condition II's answer the same within the tiny beam's own
+    uncertainty (its hold ends may fall a few steps apart)."""
+    from conftest import reproduce_tiny_dfos
+
+    exact_dir, _ = tiny_run
+    overrides = [*tiny_beam_overrides, "sensor.stable_step=bound", "sensor.mass_factor=1"]
+    _, (code, _, stderr) = reproduce_tiny_dfos(tmp_path, "bound", overrides, "--workers", "2", "--no-progress")
+    assert code == 0, stderr
+    bound_dir = tmp_path / "dfos-4pb" / "bound"
+    step = Path("seed-1") / "span-50mm"
+    fdm = {
+        d: json.loads((d / step / "condition-II" / "summary.json").read_text())["sensor_fdm"]
+        for d in (exact_dir, bound_dir)
+    }
+    assert (fdm[exact_dir]["stable_step"], fdm[bound_dir]["stable_step"]) == ("exact", "bound")
+    assert fdm[exact_dir]["substeps_per_exchange"] < fdm[bound_dir]["substeps_per_exchange"]
+    stages = {
+        (d, c): np.genfromtxt(d / step / f"condition-{c}" / "stages.csv", delimiter=",", names=True)
+        for d in (exact_dir, bound_dir)
+        for c in ("I", "II")
+    }
+    assert np.array_equal(stages[exact_dir, "I"]["load_n"], stages[bound_dir, "I"]["load_n"])  # no sensor there
+    for d in (exact_dir, bound_dir):
+        ii = json.loads((d / step / "condition-II" / "summary.json").read_text())
+        assert all(s["quasi_static"] is True for s in ii["stages"])
+        # the heavier sensor has come to rest when a hold ends: the balls' forces on it cancel (the former
+        # fully mass-scaled sensor had not: 3 % of the load on the quick beam, up to 20 % on this one)
+        net = np.abs(stages[d, "II"]["sensor_net_force_z_n"])
+        assert (net < 0.01 * stages[d, "II"]["load_n"]).all(), net
+    # The tiny beam's holds end loosely (test.unbalanced_tolerance = 1), so its stage records move by a few
+    # per cent with any change of the sensor's sub-step, even one without physics (the bound against the
+    # exact step at the same mass); the two coefficients must agree within the 95 % interval of their
+    # difference (independent fits: half-widths added in quadrature).
+    cc = [
+        json.loads((d / "summary.json").read_text())["correction_coefficient"]["per_seed"][0]
+        for d in (exact_dir, bound_dir)
+    ]
+    half = [(c["through_origin_ci"][1] - c["through_origin_ci"][0]) / 2 for c in cc]
+    assert abs(cc[0]["through_origin"] - cc[1]["through_origin"]) < np.hypot(*half)

@@ -59,10 +59,12 @@ class SensorConfig(StrictModel):
         "(quasi-static runs only; statics unchanged, but the sensor settles later than the beam)",
     )
     mass_factor: float = Field(
-        1.0,
+        4.0,
         ge=1.0,
         description="multiply the sensor's masses by this factor (quasi-static runs only): the FDM sub-step "
-        "grows by its square root; statics unchanged",
+        "grows by its square root; statics unchanged. 4 halves the sub-steps; on the quick beam (seed 1) k "
+        "moved +0.4 % and the stage loads at most 2.1 % against 1, every hold's net force on the sensor "
+        "below 1.2 N (2026-12-24); 1 is the sensor at its own mass",
     )
     stable_step: Literal["bound", "exact"] = Field(
         "exact",
