@@ -113,6 +113,9 @@ def collect(root: Path) -> list[dict]:
                     # summed over the processes of a resumed step (the done record is the last one's)
                     "engine_wall_s_condition_I": round(job_wall_s(read_records(cond_i["dir"])), 1),
                     "sensor_modulus_mpa": float(cond_ii["params"]["sensor"]["modulus_pa"]) / 1e6,
+                    # the sensor's sub-stepping (jobs before 2026-12-24 sent neither: Gershgorin, own mass)
+                    "sensor_stable_step": cond_ii["params"]["sensor"].get("stable_step", "bound"),
+                    "sensor_mass_factor": float(cond_ii["params"]["sensor"].get("mass_factor", 1.0)),
                 }
             )
     return rows
@@ -251,22 +254,24 @@ def table_md(configs: list[dict], rows: list[dict]) -> str:
         )
     lines += [
         "",
-        "| config | seed | k (95 % interval) | beam modulus I / II (MPa) | load I / II at the last stage (N) | quasi-static |",
-        "|---|---|---|---|---|---|",
+        "| config | seed | k (95 % interval) | beam modulus I / II (MPa) | load I / II at the last stage (N) "
+        "| quasi-static | sensor sub-step, mass factor |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['config']} | {r['seed']} | {r['coefficient']:.3f} ({r['coefficient_ci_low']:.3f}-"
             f"{r['coefficient_ci_high']:.3f}) | {r['beam_modulus_mpa_condition_I']:.1f} / "
             f"{r['beam_modulus_mpa_condition_II']:.1f} | {r['load_n_condition_I']:,.0f} / {r['load_n_condition_II']:,.0f} "
-            f"| {'yes' if r['quasi_static'] else 'no'} |"
+            f"| {'yes' if r['quasi_static'] else 'no'} | {r['sensor_stable_step']}, x{r['sensor_mass_factor']:g} |"
         )
     return "\n".join(lines) + "\n"
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
+    fields = list(dict.fromkeys(key for row in rows for key in row))  # every row's columns, first seen first
     with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
         w.writerows(rows)
 
@@ -288,9 +293,12 @@ def kept_rows(path: Path, fresh: list[dict]) -> list[dict]:
         for raw in csv.DictReader(f):
             if raw["config"] not in CONFIGS or (raw["config"], int(raw["seed"])) in have:
                 continue
-            row = {}
+            # rows reported before 2026-12-24 carry no sensor sub-stepping: they ran with the former one
+            row = {"sensor_stable_step": "bound", "sensor_mass_factor": 1.0}
             for key, value in raw.items():
-                if key in ("config", "lattice"):
+                if value in ("", None):
+                    continue  # a column this row's report did not have
+                if key in ("config", "lattice", "sensor_stable_step"):
                     row[key] = value
                 elif key == "quasi_static":
                     row[key] = value == "True"

@@ -163,13 +163,41 @@ def _kicked(grid, **kw):
     return solver
 
 
+def _dense_stable_step_s(solver) -> float:
+    """2 / omega_max from the dense eigenvalues of M^-1/2 (K + K_springs) M^-1/2, K assembled column by
+    column from the solver's own internal force (small grids only)."""
+    shape, n = solver.mass_kg.shape, solver.mass_kg.size
+    inv_sqrt_m = 1.0 / np.sqrt(solver.mass_kg.reshape(-1))
+    springs = np.zeros(shape)
+    if solver._springs is not None:
+        np.add.at(springs, solver._springs[0], solver._springs[1])
+    columns = []
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = 1.0
+        columns.append((springs * e.reshape(shape) - solver._internal_force(e.reshape(shape))).reshape(-1))
+    a = inv_sqrt_m[:, None] * np.array(columns).T * inv_sqrt_m[None, :]
+    return 2.0 / np.sqrt(np.linalg.eigvalsh(0.5 * (a + a.T))[-1])
+
+
+# symmetric grids whose top mode is orthogonal to a uniform start vector (a Lanczos run started from
+# all ones converged 1-2 % below their omega_max^2)
+SYMMETRIC = [_grids()[1], box_grid(4e-3, 4e-3, 20e-3, 3, 3, 8), o_grid(3e-3, 20e-3, 2, 1, 8)]
+
+
+@pytest.mark.parametrize("grid", SYMMETRIC, ids=["o-grid-3-2-5", "box-3-3-8", "o-grid-2-1-8"])
+def test_exact_stable_step_is_the_dense_eigenvalue_limit(grid):
+    solver = FDMSolver(grid, MAT, stable_step="exact")
+    assert not solver.stable_step_fallback
+    assert solver.stable_time_step_s == pytest.approx(_dense_stable_step_s(solver), rel=1e-6)
+    assert solver.stable_time_step_s > 1.1 * FDMSolver(grid, MAT).stable_time_step_s  # Gershgorin is conservative
+
+
 @pytest.mark.parametrize("grid", _grids(), ids=["box", "o-grid"])
 def test_exact_stable_step_is_the_central_difference_limit(grid):
     # 2 / omega_max is where central differences turn unstable: just below it an undamped free
     # grid keeps its energy, just above it the highest mode grows without bound
-    bound = FDMSolver(grid, MAT).stable_time_step_s
     exact = FDMSolver(grid, MAT, stable_step="exact").stable_time_step_s
-    assert exact > 1.1 * bound  # Gershgorin is conservative (1.3-1.4x on the DFOS grids)
     below = _kicked(grid, stable_step="exact")
     e0 = below.kinetic_energy_j()
     below.time_step_s = 0.98 * exact
@@ -181,21 +209,27 @@ def test_exact_stable_step_is_the_central_difference_limit(grid):
         above.step(5000)
 
 
-def test_exact_stable_step_includes_the_interface_springs_and_the_mass_factor():
+def test_exact_stable_step_with_damping_springs_and_mass_factor_in_the_sensors_order():
+    # the embedded sensor: damped (the beam's 0.3), masses scaled first, interface springs at the
+    # first exchange; the step it then uses must be stable, and the limit must be the dense one
     grid = box_grid(4e-3, 4e-3, 20e-3, 2, 2, 10)
-    solver = FDMSolver(grid, MAT, stable_step="exact")
-    free = solver.stable_time_step_s
     end = grid.end_points("end")
-    solver.set_interface_springs(solver.point_index(end), np.full(len(end), 2.0e7))
-    with_springs = solver.stable_time_step_s
-    assert with_springs < free
+    solver = _kicked(grid, stable_step="exact", local_damping=0.3)
+    free = solver.stable_time_step_s
     solver.scale_mass(4.0)
-    assert solver.stable_time_step_s == pytest.approx(2.0 * with_springs, rel=1e-12)
-    # the springs' limit is the true one too: above it the grid blows up
-    solver.velocity_m_s = np.random.default_rng(3).normal(size=(grid.n_points, 3)) * 1e-3
-    solver.time_step_s = 1.03 * solver.stable_time_step_s
+    solver.set_interface_springs(solver.point_index(end), np.full(len(end), 2.0e7))
+    assert solver.stable_time_step_s < 2.0 * free  # the springs shorten it
+    assert solver.stable_time_step_s == pytest.approx(_dense_stable_step_s(solver), rel=1e-6)
+    e0 = solver.kinetic_energy_j()
+    solver.step(5000)  # at its own time step (0.9 of the damped limit)
+    assert solver.kinetic_energy_j() < e0
+    # and the undamped limit with the springs is the true one: just above it the grid blows up
+    above = _kicked(grid, stable_step="exact")
+    above.scale_mass(4.0)
+    above.set_interface_springs(above.point_index(end), np.full(len(end), 2.0e7))
+    above.time_step_s = 1.03 * above.stable_time_step_s
     with pytest.raises(RunFailedError, match="unstable by step"):
-        solver.step(5000)
+        above.step(5000)
 
 
 def test_unknown_stable_step_is_refused_by_name():

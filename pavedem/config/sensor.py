@@ -62,14 +62,13 @@ class SensorConfig(StrictModel):
         4.0,
         ge=1.0,
         description="multiply the sensor's masses by this factor (quasi-static runs only): the FDM sub-step "
-        "grows by its square root; statics unchanged. 4 halves the sub-steps; on the quick beam (seed 1) k "
-        "moved +0.4 % and the stage loads at most 2.1 % against 1, every hold's net force on the sensor "
-        "below 1.2 N (2026-12-24); 1 is the sensor at its own mass",
+        "grows by its square root, statics unchanged; 4 halves the sub-steps (shown equivalent on the quick "
+        "beam: docs/results/dfos-4pb-quick); 1 is the sensor at its own mass",
     )
     stable_step: Literal["bound", "exact"] = Field(
         "exact",
-        description="the FDM sub-step: 'exact' from the sensor's largest eigenfrequency (Lanczos; 1.3-1.4x "
-        "longer, so fewer sub-steps), 'bound' from Gershgorin's bound on it (rigorous without iteration)",
+        description="what limits the FDM sub-step: 'exact', the sensor's largest eigenfrequency (Lanczos; "
+        "a limit 1.3-1.4x longer, so fewer sub-steps), 'bound', Gershgorin's bound on it (no iteration)",
     )
     ofdr: OfdrConfig = OfdrConfig()
 

@@ -36,8 +36,9 @@
 # largest eigenvalue of M^-1 (K + K_springs), found by Lanczos iteration (scipy's eigsh on the
 # symmetric M^-1/2 (K + K_springs) M^-1/2, one internal-force evaluation per iteration: 80
 # iterations, 0.06 s for the 12,423 degrees of freedom of the quick DFOS grid). The bound is
-# 1.30x (quick grid), 1.33x (medium) and 1.43x (paper grid) below it, so the exact step takes that
-# many fewer sub-steps for the same interval. Both are computed with every degree of freedom
+# 1.30x (quick grid), 1.33x (medium) and 1.43x (paper grid) below it, so the exact step takes up to
+# that many fewer sub-steps for the same interval (12 -> 10 per exchange on the quick beam: the
+# sub-step count is rounded up). Both are computed with every degree of freedom
 # free: fixing some can only lower omega_max (eigenvalue interlacing), so the step stays stable
 # whatever the boundary conditions.
 #
@@ -110,6 +111,7 @@ class FDMSolver:
         if stable_step not in ("bound", "exact"):
             raise InputError("sensor.stable_step", stable_step, '"bound" (Gershgorin) or "exact" (eigenvalue)')
         self.stable_step = stable_step
+        self.stable_step_fallback = False  # True when Lanczos did not converge and the bound was used
         self.grid = grid
         self.material = material
         self.local_damping = float(local_damping)
@@ -200,10 +202,17 @@ class FDMSolver:
             return ((springs * y - self._internal_force(y)) * inv_sqrt_m).reshape(-1)
 
         op = LinearOperator((n, n), matvec=matvec, dtype=float)
+        # A random start vector: a symmetric one (all ones) can miss the top mode of a symmetric
+        # grid altogether, and Lanczos then converges to the next eigenvalue down (a step 1-2 %
+        # too long on small box and O-grids; a review found it, 2026-12-24). Seeded: the same
+        # grid gives the same step.
+        v0 = np.random.default_rng(0).standard_normal(n)
         try:
-            lam = eigsh(op, k=1, which="LA", tol=1e-8, v0=np.ones(n), return_eigenvectors=False)[0]
+            lam = eigsh(op, k=1, which="LA", tol=1e-8, v0=v0, return_eigenvectors=False)[0]
         except ArpackNoConvergence:
+            self.stable_step_fallback = True
             return bound  # the rigorous bound is always safe
+        self.stable_step_fallback = False
         # Lanczos' Ritz value approaches omega_max^2 from below (to within tol; the safety factor
         # covers that); the bound is a floor the exact step can never be under
         return max(bound, float(2.0 / np.sqrt(lam)))
@@ -215,7 +224,7 @@ class FDMSolver:
         keeps the true masses.
         """
         if not factor >= 1.0:
-            raise InputError("sensor.mass_scaling_factor", factor, "a factor >= 1")
+            raise InputError("sensor.mass_factor", factor, "a factor >= 1")
         self.mass_kg = self.mass_kg * factor
         self._inv_mass_free = self._free / self.mass_kg
         self.stable_time_step_s *= float(np.sqrt(factor))

@@ -432,7 +432,9 @@ def _report(ctx, p):
             "stable_time_step_s": solver.stable_time_step_s,  # with the mass factor and the interface springs
             "substeps_per_exchange": int(getattr(c, "last_substeps", 0)),
             "substep_s": solver.time_step_s,
-            "mass_factor": float(np.mean(solver.mass_kg / solver.physical_mass_kg)),
+            "mass_factor": float(sensor.spec.get("mass_factor", 1.0)),  # the case's sensor.mass_factor
+            "mass_scaling_factor": float(c.mass_scaling_factor),  # sensor.mass_scaling's own, on top of it
+            "stable_step_fallback": bool(solver.stable_step_fallback),  # Lanczos failed: the bound was used
             "exchanges": int(c.exchanges),
         }
     ctx.write_json(
