@@ -218,3 +218,26 @@ def test_conditions_run_side_by_side_by_default_on_two_cores():
     assert DfosFourPointBending.from_args(case, study_options(study, workers=1)).workers == 1
     again = DfosFourPointBending.from_inputs(case, default.inputs(), execution=default.execution())
     assert again.workers == default.workers
+
+
+def test_a_run_made_before_the_sensor_sub_step_fields_resumes_as_it_ran():
+    """inputs.json holds every case field of its day: one without ``sensor.stable_step`` and
+    ``sensor.mass_factor`` (runs made before 2026-12-24) resumes with Gershgorin's step at the sensor's
+    own mass, so its remaining steps match its first ones; a new case gets today's defaults."""
+    from pavedem.config.case import Case, with_former_defaults
+    from pavedem.config.validation import validate_model
+
+    fresh = load_case("dfos-4pb")
+    assert (fresh.sensor.stable_step, fresh.sensor.mass_factor) == ("exact", 4.0)
+    stored = fresh.model_dump(mode="json")
+    for key in ("stable_step", "mass_factor"):
+        del stored["sensor"][key]
+    before = stored["sensor"].copy()
+    old = validate_model(Case, with_former_defaults(stored), "inputs.json")
+    assert stored["sensor"] == before  # the stored document is not changed
+    params = sensor_job_params(old)
+    assert (params["stable_step"], params["mass_factor"]) == ("bound", 1.0)
+    # a stored value is kept as it was written
+    kept = fresh.model_dump(mode="json")
+    kept["sensor"]["mass_factor"] = 2.0
+    assert validate_model(Case, with_former_defaults(kept), "inputs.json").sensor.mass_factor == 2.0

@@ -72,3 +72,23 @@ class Case(StrictModel):
                 }
             )
         return self
+
+
+# Case fields added after runs had been made, with the value that reproduces how such a run ran. A run's
+# inputs.json holds every field of its day, so a key it lacks is one added since: `pavedem resume` fills
+# it with the former behaviour instead of today's default, and the run's remaining steps run as its
+# first ones did (otherwise a step whose parameters changed is made again with the new default).
+ADDED_FIELDS = {
+    ("sensor", "stable_step"): "bound",  # 2026-12-24: Gershgorin's bound was the only sub-step
+    ("sensor", "mass_factor"): 1.0,  # 2026-12-24: the sensor ran at its own mass
+}
+
+
+def with_former_defaults(case: dict) -> dict:
+    """A stored case (``inputs.json``'s ``case``) with the fields added since it was written filled in
+    as they then behaved (``ADDED_FIELDS``); the stored dict itself is left as it is."""
+    out = dict(case)
+    for (section, key), value in ADDED_FIELDS.items():
+        if isinstance(out.get(section), dict) and key not in out[section]:
+            out[section] = {**out[section], key: value}
+    return out

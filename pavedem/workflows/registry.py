@@ -142,12 +142,12 @@ def check_test_section(case, whole_case: bool = True):
 
 def make_from_run(run, progress: bool = True) -> dict:
     """Make (or resume) a study's run from its ``inputs.json``; finished steps are skipped."""
-    from pavedem.config.case import Case
+    from pavedem.config.case import Case, with_former_defaults
     from pavedem.config.validation import validate_model
 
     inputs = run.require_inputs(("kind", "case"))
     study = get_study(inputs["kind"])
-    case = validate_model(Case, inputs["case"], str(run.path / "inputs.json"))
+    case = validate_model(Case, with_former_defaults(inputs["case"]), str(run.path / "inputs.json"))
     execution = run.manifest().get("execution", {})
     try:  # the maker's own keys (seeds, spans, rates ...); nothing is written yet
         maker = study.maker_class().from_inputs(case, inputs, progress=progress, execution=execution)

@@ -95,8 +95,8 @@ class EmbeddedSensor:
         # makes one sub-step span the interval (statics unchanged either way)
         self.spec = dict(spec)
         material = ElasticMaterial(spec["modulus_pa"], spec["poisson"], spec["density_kg_m3"])
-        # a job.json written before 2026-12-24 has no stable_step: a checkpoint of such a job resumes with
-        # the bound it began with (the driver itself reruns a step whose parameters changed)
+        # a job.json written before 2026-12-24 has no stable_step: such a job ran with the bound, and its
+        # checkpoint resumes with it (the driver's resume fills the case the same way: config.case.ADDED_FIELDS)
         self.solver = FDMSolver(
             sensor_grid(spec), material, local_damping=damping, stable_step=spec.get("stable_step", "bound")
         )
