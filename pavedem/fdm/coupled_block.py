@@ -74,6 +74,7 @@ DEFAULTS = {
     "surface_radius_m": 0.3e-3,
     "exchange_every": 1,
     "sensor_mass_scaling": False,
+    "sensor_stable_step": "exact",  # as the dfos-4pb case (config.sensor.stable_step)
     "strain": 1e-3,
     "load_steps": 1000,
     "hold_steps": 800,
@@ -186,7 +187,7 @@ def run_block(params: dict | None = None) -> dict:
     if p["sensor"]:
         material = ElasticMaterial(modulus_eff * p["sensor_modulus_factor"], 0.0, 1080.0)
         grid = o_grid_for_spacing(p["sensor_diameter_m"], sensor_length, p["sensor_spacing_m"])
-        solver = FDMSolver(grid, material, local_damping=p["damping"])
+        solver = FDMSolver(grid, material, local_damping=p["damping"], stable_step=p["sensor_stable_step"])
         coupling = SensorCoupling(
             solver,
             origin_m=(-sensor_length / 2, 0.0, 0.0),
