@@ -43,6 +43,10 @@ def test_condition_two_reads_its_sensor_and_balances_forces(tiny_run):
     run_dir, _ = tiny_run
     ii = json.loads((run_dir / "seed-1" / "span-50mm" / "condition-II" / "summary.json").read_text())
     assert ii["n_sensor_bonds"] > 0
+    # the study summary says how the sensor sub-stepped: the defaults' exact step, mass x4
+    fdm = json.loads((run_dir / "summary.json").read_text())["sensor_fdm_condition_II"]
+    assert fdm == ii["sensor_fdm"] and (fdm["stable_step"], fdm["mass_factor"]) == ("exact", 4.0)
+    assert fdm["substeps_per_exchange"] >= 1 and fdm["exchanges"] > 0 and not fdm["stable_step_fallback"]
     for stage in ii["stages"]:
         assert stage["zone_strain_dfos"] > 0  # the bottom half is in tension
         assert stage["exchange_balance_max_rel"] < 1e-9

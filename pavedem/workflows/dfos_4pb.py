@@ -343,4 +343,6 @@ class DfosFourPointBending:
             "ms_per_step_condition_II": round(
                 1e3 * first["condition_II"]["wall_s"] / first["condition_II"]["stages"]["iter"][-1], 3
             ),
+            # how the first seed's sensor sub-stepped (stable_step, substeps_per_exchange, mass_factor, ...)
+            "sensor_fdm_condition_II": first["condition_II"]["summary"].get("sensor_fdm"),
         }
