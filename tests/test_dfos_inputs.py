@@ -235,8 +235,12 @@ def test_a_run_made_before_the_sensor_sub_step_fields_resumes_as_it_ran():
     before = stored["sensor"].copy()
     old = validate_model(Case, with_former_defaults(stored), "inputs.json")
     assert stored["sensor"] == before  # the stored document is not changed
+    # its Condition II job parameters are those its job.json holds (no such keys), so `yade_step` finds
+    # the step unchanged and keeps it; a run with today's defaults sends them
     params = sensor_job_params(old)
-    assert (params["stable_step"], params["mass_factor"]) == ("bound", 1.0)
+    assert "stable_step" not in params and "mass_factor" not in params
+    assert params == {k: v for k, v in sensor_job_params(fresh).items() if k not in ("stable_step", "mass_factor")}
+    assert (sensor_job_params(fresh)["stable_step"], sensor_job_params(fresh)["mass_factor"]) == ("exact", 4.0)
     # a stored value is kept as it was written
     kept = fresh.model_dump(mode="json")
     kept["sensor"]["mass_factor"] = 2.0

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydantic import Field
 
+from pavedem.config.case import ADDED_FIELDS
 from pavedem.config.validation import SummaryModel, repeated_tags
 from pavedem.errors import InputError
 from pavedem.workflows.bending import bending_params, bending_step, bending_test, roller_friction, step_beam_modulus_pa
@@ -41,7 +42,7 @@ def sensor_job_params(case) -> dict:
     s = case.sensor
     mould = case.specimen.mould
     length = s.length_m or mould.length_m
-    return {
+    params = {
         "section": s.section,
         "diameter_m": s.diameter_m,
         "width_m": s.width_m,
@@ -57,9 +58,14 @@ def sensor_job_params(case) -> dict:
         "axial_spacing_m": s.grid.axial_spacing_m,
         "exchange_every": s.exchange_every_steps,
         "mass_scaling": s.mass_scaling,
-        "stable_step": s.stable_step,
-        "mass_factor": s.mass_factor,
     }
+    # sent only where they differ from how jobs ran before the fields existed (Gershgorin's step, the
+    # sensor at its own mass: config.case.ADDED_FIELDS), so a run made before 2026-12-24 and resumed
+    # finds its steps' parameters unchanged and keeps its finished steps and checkpoints
+    for key in ("stable_step", "mass_factor"):
+        if getattr(s, key) != ADDED_FIELDS["sensor", key]:
+            params[key] = getattr(s, key)
+    return params
 
 
 def reference_params(case, test, specimen_npz) -> dict:

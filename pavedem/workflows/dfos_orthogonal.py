@@ -63,11 +63,11 @@ def run_sensor_variant(doc: dict, run_dir) -> dict:
     Condition I run of each seed lives) and ``timeout_s``. The specimen is built with the
     run's channel and the case seed (the same aggregate draw as Condition I).
     """
-    from pavedem.config.case import Case, with_former_defaults
+    from pavedem.config.case import Case
     from pavedem.config.validation import validate_model
 
     run_dir = Path(run_dir)
-    case = validate_model(Case, with_former_defaults(doc["case"]), str(run_dir / "case.json"))
+    case = validate_model(Case, doc["case"], str(run_dir / "case.json"))
     test = bending_test(case)
     timeout_s = float(doc.get("timeout_s", STEP_TIME_LIMIT_S))
     cond_i = read_bending(_reference_dir(doc["reference_root"], case.seed))

@@ -81,8 +81,8 @@ class EmbeddedSensor:
     spec : dict
         ``section``, ``diameter_m`` / ``width_m`` / ``height_m``, ``length_m``, ``x0_m``
         (start of the sensor), ``y_m`` and ``z_m`` (its axis), ``modulus_pa``, ``poisson``,
-        ``density_kg_m3``, ``zones_across``, ``axial_spacing_m``, ``mass_scaling``, and (sent
-        since 2026-12-24) ``stable_step`` and ``mass_factor``.
+        ``density_kg_m3``, ``zones_across``, ``axial_spacing_m``, ``mass_scaling``, and ``stable_step`` and
+        ``mass_factor`` (sent when not ``"bound"`` and 1, how jobs ran before 2026-12-24).
     damping : float
         FLAC local damping of the sensor solver (the beam's quasi-static damping).
     exchange_every : int
@@ -95,8 +95,8 @@ class EmbeddedSensor:
         # makes one sub-step span the interval (statics unchanged either way)
         self.spec = dict(spec)
         material = ElasticMaterial(spec["modulus_pa"], spec["poisson"], spec["density_kg_m3"])
-        # a job.json written before 2026-12-24 has no stable_step: such a job ran with the bound, and its
-        # checkpoint resumes with it (the driver's resume fills the case the same way: config.case.ADDED_FIELDS)
+        # absent keys mean how jobs ran before they existed (the driver leaves them out then, so a job made
+        # before 2026-12-24 keeps its parameters on resume: config.case.ADDED_FIELDS)
         self.solver = FDMSolver(
             sensor_grid(spec), material, local_damping=damping, stable_step=spec.get("stable_step", "bound")
         )
