@@ -7,8 +7,9 @@ the largest eigenvalue of ``M^-1 K`` is at most ``2 K_i / m_i``, the rotations' 
 critical step is at least ``sqrt(2) sqrt(m / K)``; ``runtime/timestep.py``); the platens move at
 a prescribed strain rate in DEM time, the law passes follow DEM time (``k dt <= visc_eps tau_min``)
 and the local damping does not depend on the step. What the step does change is where in time the
-contacts are sampled: a bond can break a record earlier or later. The tolerance is 2 % of the peak
-beyond the band that steps 5 % shorter or longer give (the tiny specimen's own scatter, below).
+contacts are sampled: a bond can break a record earlier or later. On the tiny specimen that sampling
+scatters the brittle peak by about 1 %, so the doubled step is held to that scatter (below); the
+quick and paper presets' comparisons are in the case file and docs/verification.md.
 """
 
 from __future__ import annotations
@@ -25,16 +26,13 @@ pytestmark = [pytest.mark.engine, pytest.mark.usefixtures("yade_available")]
 
 RATES = (0.005, 5e-5)  # the paper's fastest (most brittle) and slowest (most viscous flow) rates
 SAFETIES = (0.4, 0.8)
-# The tiny specimen's brittle peak is chaotic: a step 5 % shorter or longer, which changes no physics,
-# moves it by up to 1 % (0.005 1/s: 2.893 / 2.899 / 2.918 MPa at safety 0.38 / 0.40 / 0.42, and 2.938 /
-# 2.927 at 0.39 / 0.41, on an AVX-512 machine, 2026-12-24), and where one run lands in that band
-# depends on the CPU's rounding. So twice the step is compared with the mean of three such null
-# changes, beyond their own half-range. Twice the step there: 2.950 MPa, +1.6 % of that mean (+0.56 %
-# against the single 0.4 run on the machines of 2026-12-22); at 0.00005 1/s -0.5 %. The paper preset's
-# doubled step is thus stated to keep the peak within 2 % (the pass interval test's 1 % is for the
-# viscous step, where the peak moves far less).
-NULL_SAFETIES = (0.38, 0.4, 0.42)
-PEAK_TOL = 0.02  # of the null runs' mean peak, beyond their half-range
+# The tiny specimen's brittle peak is chaotic: a step a few per cent shorter or longer, which changes no
+# physics, moves it by up to 1 % (0.005 1/s: 2.893-2.938 MPa over safety 0.38-0.42 on an AVX-512
+# machine, 2026-12-24), and where one run lands depends on the CPU's rounding. So the peak at twice the
+# step must lie within the 95 % prediction interval of five such null runs (mean +- t s sqrt(1 + 1/n)):
+# it shows no change beyond the specimen's own scatter, which is all a tiny specimen can show (there:
+# 2.950 MPa, +1.2 % of the nulls' mean, interval +-2.0 %; at 0.00005 1/s -0.5 %, interval +-0.7 %).
+NULL_SAFETIES = (0.38, 0.39, 0.4, 0.41, 0.42)
 
 
 @pytest.fixture(scope="module")
@@ -63,8 +61,11 @@ def test_twice_the_time_step_keeps_the_peak_with_half_the_steps(two_steps, rate)
     dt_small, dt_large = small["summary"]["dt_s"], large["summary"]["dt_s"]
     assert dt_large == pytest.approx(2 * dt_small, rel=1e-9)
     assert large["summary"]["n_steps"] <= 0.51 * small["summary"]["n_steps"]
-    band = np.array([_peak_pa(two_steps[rate, s]) for s in NULL_SAFETIES])
-    assert band.min() > 0
-    assert np.ptp(band) <= 0.02 * band.mean()  # the null changes agree to +-1 % among themselves
-    peak_large = _peak_pa(large)
-    assert abs(peak_large - band.mean()) <= PEAK_TOL * band.mean() + np.ptp(band) / 2, (peak_large, band)
+    from scipy.stats import t
+
+    nulls = np.array([_peak_pa(two_steps[rate, s]) for s in NULL_SAFETIES])
+    assert nulls.min() > 0
+    n = len(nulls)
+    half = t.ppf(0.975, n - 1) * nulls.std(ddof=1) * np.sqrt(1 + 1 / n)
+    assert half <= 0.03 * nulls.mean()  # the nulls themselves agree: the specimen is not wildly chaotic
+    assert abs(_peak_pa(large) - nulls.mean()) <= half, (_peak_pa(large), nulls)
