@@ -113,9 +113,8 @@ def collect(root: Path) -> list[dict]:
                     # summed over the processes of a resumed step (the done record is the last one's)
                     "engine_wall_s_condition_I": round(job_wall_s(read_records(cond_i["dir"])), 1),
                     "sensor_modulus_mpa": float(cond_ii["params"]["sensor"]["modulus_pa"]) / 1e6,
-                    # the sensor's sub-stepping (jobs before 2026-12-24 sent neither: Gershgorin, own mass)
-                    "sensor_stable_step": cond_ii["params"]["sensor"].get("stable_step", "bound"),
-                    "sensor_mass_factor": float(cond_ii["params"]["sensor"].get("mass_factor", 1.0)),
+                    # the sensor's sub-stepping (a key left out means the former behaviour: ADDED_FIELDS)
+                    **_sensor_substepping(cond_ii["params"]["sensor"]),
                 }
             )
     return rows
@@ -276,6 +275,16 @@ def _write_csv(path: Path, rows: list[dict]) -> None:
         w.writerows(rows)
 
 
+def _sensor_substepping(sensor_params: dict) -> dict:
+    """The seed table's sensor columns from a Condition II job's sensor parameters (absent: as before)."""
+    from pavedem.config.case import ADDED_FIELDS
+
+    return {
+        "sensor_stable_step": sensor_params.get("stable_step", ADDED_FIELDS["sensor", "stable_step"]),
+        "sensor_mass_factor": float(sensor_params.get("mass_factor", ADDED_FIELDS["sensor", "mass_factor"])),
+    }
+
+
 _CSV_INTS = ("seed", "particles_condition_I", "particles_condition_II", "steps_condition_I")
 
 
@@ -294,7 +303,7 @@ def kept_rows(path: Path, fresh: list[dict]) -> list[dict]:
             if raw["config"] not in CONFIGS or (raw["config"], int(raw["seed"])) in have:
                 continue
             # rows reported before 2026-12-24 carry no sensor sub-stepping: they ran with the former one
-            row = {"sensor_stable_step": "bound", "sensor_mass_factor": 1.0}
+            row = _sensor_substepping({})
             for key, value in raw.items():
                 if value in ("", None):
                     continue  # a column this row's report did not have
