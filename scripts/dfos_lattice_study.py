@@ -6,6 +6,7 @@ ball radius changed, so that only the discretisation moves; several seeds each. 
 the same command continues; a run cut off mid-way also continues with ``pavedem resume``).
 
     python scripts/dfos_lattice_study.py run cubic-4mm fcc-4mm --seeds 3 --workers 2
+    python scripts/dfos_lattice_study.py run cubic-1.5mm --seeds 1 --workers 2 --timeout-h 24
     python scripts/dfos_lattice_study.py report --out docs/results/dfos-4pb-lattice
 
 The report collects the finished runs: per seed the coefficient, the beams' effective moduli and
@@ -46,7 +47,7 @@ def overrides(label: str) -> list[str]:
     return out
 
 
-def run(labels, seeds: int, root: Path, threads: int, workers: int = 1) -> None:
+def run(labels, seeds: int, root: Path, threads: int, workers: int = 1, timeout_h: float = 6.0) -> None:
     import pavedem
 
     for label in labels:
@@ -61,6 +62,7 @@ def run(labels, seeds: int, root: Path, threads: int, workers: int = 1) -> None:
             progress=False,
             threads=threads,
             workers=workers,
+            timeout_h=timeout_h,
         )
         print(label, summary["run_dir"], summary["correction_coefficient"]["through_origin"], flush=True)
 
@@ -362,12 +364,18 @@ def main(argv=None) -> int:
     r.add_argument("--root", type=Path, default=Path("runs"))
     r.add_argument("--threads", type=int, default=1)
     r.add_argument("--workers", type=int, default=1, help="engine steps side by side (dfos-4pb --workers)")
+    r.add_argument(
+        "--timeout-h",
+        type=float,
+        default=6.0,
+        help="time limit of each engine step (a 1.5 mm condition: about 8 h here)",
+    )
     q = sub.add_parser("report", help="collect the finished configurations")
     q.add_argument("--root", type=Path, default=Path("runs"))
     q.add_argument("--out", type=Path, default=Path("docs/results/dfos-4pb-lattice"))
     args = p.parse_args(argv)
     if args.command == "run":
-        run(args.labels, args.seeds, args.root, args.threads, args.workers)
+        run(args.labels, args.seeds, args.root, args.threads, args.workers, args.timeout_h)
         return 0
     return report(args.root, args.out)
 

@@ -193,3 +193,30 @@ def test_sync_setting_is_checked():
     assert _flag("X", None) is False and _flag("X", "0") is False and _flag("X", "1") is True
     with pytest.raises(InputError, match="PAVEDEM_BENCH_JOBS_SYNC"):
         _flag("PAVEDEM_BENCH_JOBS_SYNC", "yes")
+
+
+@pytest.mark.engine
+@pytest.mark.usefixtures("yade_available")
+def test_the_null_measurement_steps_the_same_physics_in_both_scenes(tmp_path, monkeypatch):
+    """PAVEDEM_BENCH_JOBS_NULL=1: the job's Python engines are off from its resume on, so the job's scene
+    and the stock scene are the same computation: the same contacts at the end of every block, no law
+    pass in the timed steps. What is left of the ratio is the comparison's own bias."""
+    from pavedem.yade_scripts.bench_jobs import run_bench
+
+    for name in ("BLOCKS", "SYNC", "SKIP_STEPS"):
+        monkeypatch.delenv(f"PAVEDEM_BENCH_JOBS_{name}", raising=False)
+    monkeypatch.setenv("PAVEDEM_BENCH_JOBS_NULL", "1")
+    j = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])["jobs"][0]
+    assert j["null"] and {"engine": "PyRunner", "label": "pavedem_laws_runner"} in j["nulled_engines"]
+    assert j["laws"]["passes"] == 0
+    passes = next(r for r in j["breakdown"] if r["label"] == "pavedem_laws_runner")
+    assert passes["exec_count"] == 0
+    replay = json.loads((tmp_path / "yi2021-dynmod-10-Hz" / "replay.json").read_text())
+    ends = [(b["n_interactions_end_job"], b["n_interactions_end_stock"]) for b in replay["blocks"]]
+    assert len(ends) == j["blocks"] and all(a == b > 0 for a, b in ends), ends
+    assert all(a == b for a, b in j["block_interactions_at_start"])  # the warm-up too stepped alike
+    monkeypatch.setenv("PAVEDEM_BENCH_JOBS_NULL", "yes")
+    from pavedem.errors import InputError
+
+    with pytest.raises(InputError, match="PAVEDEM_BENCH_JOBS_NULL"):
+        run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])

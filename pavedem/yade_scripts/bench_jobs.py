@@ -96,6 +96,7 @@ class BenchJob:
     block_steps: int = 600
     skip_steps: int = 0
     sync_stock: bool = False
+    null: bool = False
     overrides: list = field(default_factory=list)
 
     def replay_params(self) -> dict:
@@ -109,6 +110,7 @@ class BenchJob:
             "block_steps": self.block_steps,
             "skip_steps": self.skip_steps,
             "sync_stock": self.sync_stock,
+            "null": self.null,
         }
 
 
@@ -369,6 +371,9 @@ def summarise_replay(name: str, replay: dict) -> dict:
         "block_interactions_at_start": [[b["n_interactions_start"], b["n_interactions_start_stock"]] for b in counted],
         "stock_synced_each_block": bool(replay.get("stock_synced_each_block", False)),
         "stock_syncs": int(replay.get("stock_syncs", 0)),
+        # the null measurement (PAVEDEM_BENCH_JOBS_NULL=1): the job's Python engines were off while timed
+        "null": bool(replay.get("null", False)),
+        "nulled_engines": replay.get("nulled_engines", []),
         "dt_s": snap["dt_s"],
         "dt_s_job_resumed": job["dt_s"],
         "dt_s_stock": stock["dt_s"],
@@ -452,6 +457,14 @@ def _text(result: dict) -> str:
         "(ms per step: wall, median of the interleaved job / stock blocks; ratio: median of the per-block "
         "ratios, each job block against the stock block after it, by wall and by CPU time; on a loaded machine "
         "the CPU ratio is the steadier one)",
+        *(
+            [
+                "NULL MEASUREMENT: the job's Python engines were switched off while timed; both scenes step the same "
+                "physics, so each ratio is the comparison's own bias (1 when the two scenes step alike)"
+            ]
+            if any(j.get("null") for j in jobs)
+            else []
+        ),
         head,
         "-" * len(head),
     ]
@@ -542,7 +555,9 @@ def run_bench(
     ``PAVEDEM_BENCH_JOBS_BLOCKS`` (``N`` or ``NxSTEPS``) changes the number and length of the
     timed blocks. ``PAVEDEM_BENCH_JOBS_SYNC=1`` starts every stock block from the job's scene at
     the start of the job's block (default: the stock scene runs on from the snapshot; see
-    ``stock_replay.Replay`` for what each way costs the comparison). ``run_dir`` (default
+    ``stock_replay.Replay`` for what each way costs the comparison). ``PAVEDEM_BENCH_JOBS_NULL=1``
+    is the null measurement: the job's Python engines are switched off when the timing starts,
+    so both scenes step the same physics and each ratio is the comparison's own bias. ``run_dir`` (default
     ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
     (the jobs are not re-run up to their loading when their parameters are unchanged).
     """
@@ -561,10 +576,11 @@ def run_bench(
     # the settings are checked before any specimen is built
     blocks = _blocks_override(os.environ.get("PAVEDEM_BENCH_JOBS_BLOCKS"))
     sync = _flag("PAVEDEM_BENCH_JOBS_SYNC", os.environ.get("PAVEDEM_BENCH_JOBS_SYNC"))
+    null = _flag("PAVEDEM_BENCH_JOBS_NULL", os.environ.get("PAVEDEM_BENCH_JOBS_NULL"))
     jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s)
     rows = []
     for job in jobs:
-        job.skip_steps, job.sync_stock = int(skip_steps), sync
+        job.skip_steps, job.sync_stock, job.null = int(skip_steps), sync, null
         if blocks is not None:
             job.blocks, job.block_steps = blocks[0], blocks[1] or job.block_steps
         step_dir = root / re.sub(r"[^A-Za-z0-9.]+", "-", job.name).strip("-")

@@ -169,9 +169,13 @@ class Replay:
     the drift is in the results either way (measurements: docs/verification.md, Speed).
     """
 
-    def __init__(self, blocks: int, block_steps: int, sync_file: Path | None = None):
+    def __init__(self, blocks: int, block_steps: int, sync_file: Path | None = None, null: bool = False):
         self.blocks, self.block_steps = int(blocks), int(block_steps)
         self.sync_file = Path(sync_file) if sync_file is not None else None
+        # the null measurement: the job's Python engines switched off when the timing starts, so that
+        # both scenes step the same physics and the ratio is the comparison's own bias (ideally 1)
+        self.null = bool(null)
+        self.nulled: list = []
         # (position, engine, label) -> [seconds, count] of the stock scenes a sync replaced
         self._stock_times: dict = {}
         self.syncs = 0
@@ -257,6 +261,20 @@ class Replay:
         ]
         return rows
 
+    def null_python(self) -> None:
+        """The null measurement: switch off the job's Python engines (called in the job's scene).
+
+        Called right after the job's scene is restored, so that the warm-up steps too are the
+        stock physics, and again when the timing starts."""
+        from yade import O
+
+        if not self.null:
+            return
+        for e in O.engines:
+            if is_python_engine(e) and not e.dead:
+                e.dead = True
+                self.nulled.append({"engine": type(e).__name__, "label": str(getattr(e, "label", "") or "")})
+
     # -- called by the job's context at its chunk and stage ends -------------------------------
     def boundary(self) -> None:
         """Warm-up at the first call; then close a job block when it is long enough and step the stock one."""
@@ -265,6 +283,7 @@ class Replay:
         now, cpu = time.perf_counter(), time.process_time()
         if self._block is None:
             self.warmup_steps = int(O.iter) - self.job_at_load["iter"]
+            self.null_python()  # again, in case the job's resume added one
             if self.sync_file is None:  # synced, the first block replaces the stock scene anyway
                 self._step_stock(self.warmup_steps)
             O.timingEnabled = True
@@ -359,6 +378,8 @@ class Replay:
             "stock_at_load": self.stock_at_load,
             "warmup_steps": self.warmup_steps,
             "dropped_engines": self.dropped,
+            "null": self.null,
+            "nulled_engines": self.nulled,
             "blocks": self.rows,
             "stop_reason": self.stop_reason,
             "python_s": dict(self.timers.seconds),
@@ -477,7 +498,9 @@ def run(ctx):
     (optional: the snapshot at the first chunk boundary at least this many steps into the
     loading), ``stop_stages`` (stage names at which the job is stopped: its loading is over),
     ``blocks``, ``block_steps``, ``sync_stock`` (default false: the stock scene runs on from the
-    snapshot; true: every stock block starts from the job's scene at the start of the job's block).
+    snapshot; true: every stock block starts from the job's scene at the start of the job's block),
+    ``null`` (default false; true: the job's Python engines are switched off when the timing
+    starts, so both scenes step the same physics: the ratio is then the comparison's own bias).
     The job's own checkpoint (``job/checkpoint-00001``) is kept: its scene is the snapshot. A
     later run in the same directory with the same job, parameters, seed and skip times the
     same snapshot again without re-running the job up to it (``snapshot_reused``): the way to
@@ -502,10 +525,11 @@ def run(ctx):
     state.clear()
     folder = checkpoint.latest_checkpoint(job_dir)
     sync_file = job_dir / "stock-sync.yade" if p.get("sync_stock", False) else None
-    replay = Replay(p["blocks"], p["block_steps"], sync_file=sync_file)
+    replay = Replay(p["blocks"], p["block_steps"], sync_file=sync_file, null=p.get("null", False))
     replay.snapshot = dict(snapshot, file=str(folder.relative_to(ctx.run_dir) / checkpoint.SCENE_FILE), reused=reused)
     second = BenchContext(p["job_params"], job_dir, seed, *stages, replay=replay)
     second.restore(checkpoint.read_checkpoint(folder))
+    replay.null_python()
     replay.load_stock(folder / checkpoint.SCENE_FILE)
     with _timed_loop(module, replay.timers):
         try:
