@@ -220,3 +220,14 @@ def test_the_null_measurement_steps_the_same_physics_in_both_scenes(tmp_path, mo
 
     with pytest.raises(InputError, match="PAVEDEM_BENCH_JOBS_NULL"):
         run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])
+
+
+def test_cai_rates_setting_is_checked():
+    from pavedem.errors import InputError
+    from pavedem.yade_scripts.bench_jobs import _rates_override
+
+    assert _rates_override(None) is None and _rates_override(" ") is None
+    assert _rates_override("0.00005") == (5e-5,) and _rates_override("0.005,0.0005") == (0.005, 0.0005)
+    for bad in ("fast", "0", "-0.005", "0.005,", "nan"):
+        with pytest.raises(InputError, match="PAVEDEM_BENCH_JOBS_CAI_RATES"):
+            _rates_override(bad)

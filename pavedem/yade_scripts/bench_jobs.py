@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import statistics
@@ -155,13 +156,13 @@ def _dfos_jobs(root: Path, quick: bool, timeout_s: float, sizes: dict) -> list:
     ]
 
 
-def _cai_jobs(root: Path, quick: bool, preset: str, timeout_s: float, sizes: dict) -> list:
-    """One job per lab rate (the case's three; one in --quick); loading from the `load` stage."""
+def _cai_jobs(root: Path, quick: bool, preset: str, timeout_s: float, sizes: dict, rates=None) -> list:
+    """One job per lab rate (``rates``, else the case's three; one in --quick); loading from the `load` stage."""
     from pavedem.workflows.cai2013 import CaiCsr, csr_params
     from pavedem.workflows.specimen import specimen_inputs, specimen_step
 
     case, overrides = _case("cai2013-csr", preset, quick)
-    maker = CaiCsr(case=case, rates_1_s=CAI_RATES_QUICK if quick else None)
+    maker = CaiCsr(case=case, rates_1_s=CAI_RATES_QUICK if quick else rates)
     test = maker.validate()
     strength = maker.strengths(test)[0]
     spec = specimen_step(
@@ -224,20 +225,23 @@ def _yi_jobs(root: Path, quick: bool, timeout_s: float, sizes: dict) -> list:
     ]
 
 
-def bench_jobs(root, quick: bool = False, cai_preset: str = "paper", only=None, timeout_s: float = 6 * 3600.0):
+def bench_jobs(
+    root, quick: bool = False, cai_preset: str = "paper", only=None, timeout_s: float = 6 * 3600.0, cai_rates=None
+):
     """The benchmark's jobs, their specimens built (``specimen_step``) under ``root/specimens``.
 
     ``quick``: tiny scenes, 3 blocks of a chunk each. Otherwise the quick presets of dfos-4pb
     and yi2021-dynmod (5 blocks of at least 600 steps) and cai2013-csr at ``cai_preset``
     (default the paper specimen) at the case's three rates (3 blocks of a recording chunk each,
-    about 5,000 steps at the paper preset). ``only``: study names to keep (None: all).
+    about 5,000 steps at the paper preset; ``cai_rates``: some of the lab rates only). ``only``:
+    study names to keep (None: all).
     """
     root = Path(root)
     small = {"blocks": 3, "block_steps": 1} if quick else {"blocks": 5, "block_steps": 600}
     cai = {"blocks": 3, "block_steps": 1}
     makers = {
         "dfos-4pb": lambda: _dfos_jobs(root, quick, timeout_s, small),
-        "cai2013-csr": lambda: _cai_jobs(root, quick, "quick" if quick else cai_preset, timeout_s, cai),
+        "cai2013-csr": lambda: _cai_jobs(root, quick, "quick" if quick else cai_preset, timeout_s, cai, cai_rates),
         "yi2021-dynmod": lambda: _yi_jobs(root, quick, timeout_s, small),
     }
     unknown = sorted(set(only or ()) - set(makers))
@@ -529,6 +533,23 @@ def _flag(name: str, text: str | None) -> bool:
     raise InputError(name, text, "0 or 1")
 
 
+def _rates_override(text: str | None):
+    """``PAVEDEM_BENCH_JOBS_CAI_RATES``: a comma list of lab strain rates (1/s) for cai2013-csr; None if unset."""
+    if text is None or not text.strip():
+        return None
+    try:
+        rates = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        rates = ()
+    if not rates or not all(math.isfinite(r) and r > 0 for r in rates):
+        from pavedem.errors import InputError
+
+        raise InputError(
+            "PAVEDEM_BENCH_JOBS_CAI_RATES", text, "a comma list of positive strain rates in 1/s, e.g. 0.00005"
+        )
+    return rates
+
+
 def _blocks_override(text: str | None):
     """``PAVEDEM_BENCH_JOBS_BLOCKS``: ``N`` (blocks) or ``NxSTEPS`` (blocks of at least STEPS steps); None if unset."""
     if not text:
@@ -557,7 +578,9 @@ def run_bench(
     the start of the job's block (default: the stock scene runs on from the snapshot; see
     ``stock_replay.Replay`` for what each way costs the comparison). ``PAVEDEM_BENCH_JOBS_NULL=1``
     is the null measurement: the job's Python engines are switched off when the timing starts,
-    so both scenes step the same physics and each ratio is the comparison's own bias. ``run_dir`` (default
+    so both scenes step the same physics and each ratio is the comparison's own bias.
+    ``PAVEDEM_BENCH_JOBS_CAI_RATES`` (a comma list, e.g. ``0.00005``) times cai2013-csr at those
+    lab rates only (not with ``quick``). ``run_dir`` (default
     ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
     (the jobs are not re-run up to their loading when their parameters are unchanged).
     """
@@ -577,7 +600,8 @@ def run_bench(
     blocks = _blocks_override(os.environ.get("PAVEDEM_BENCH_JOBS_BLOCKS"))
     sync = _flag("PAVEDEM_BENCH_JOBS_SYNC", os.environ.get("PAVEDEM_BENCH_JOBS_SYNC"))
     null = _flag("PAVEDEM_BENCH_JOBS_NULL", os.environ.get("PAVEDEM_BENCH_JOBS_NULL"))
-    jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s)
+    cai_rates = _rates_override(os.environ.get("PAVEDEM_BENCH_JOBS_CAI_RATES"))
+    jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s, cai_rates=cai_rates)
     rows = []
     for job in jobs:
         job.skip_steps, job.sync_stock, job.null = int(skip_steps), sync, null
