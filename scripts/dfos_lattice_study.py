@@ -47,7 +47,7 @@ def overrides(label: str) -> list[str]:
     return out
 
 
-def run(labels, seeds: int, root: Path, threads: int, workers: int = 1, timeout_h: float = 6.0) -> None:
+def run(labels, seeds: int, root: Path, threads: int, workers: int = 1, timeout_h: float | None = None) -> None:
     import pavedem
 
     for label in labels:
@@ -62,7 +62,7 @@ def run(labels, seeds: int, root: Path, threads: int, workers: int = 1, timeout_
             progress=False,
             threads=threads,
             workers=workers,
-            timeout_h=timeout_h,
+            **({"timeout_h": timeout_h} if timeout_h is not None else {}),  # else the study's own limit
         )
         print(label, summary["run_dir"], summary["correction_coefficient"]["through_origin"], flush=True)
 
@@ -367,8 +367,8 @@ def main(argv=None) -> int:
     r.add_argument(
         "--timeout-h",
         type=float,
-        default=6.0,
-        help="time limit of each engine step (a 1.5 mm condition: about 8 h here)",
+        default=None,
+        help="time limit of each engine step in hours (default: the study's, 6 h; the 1.5 mm beam: 0.2-0.4 s a step here)",
     )
     q = sub.add_parser("report", help="collect the finished configurations")
     q.add_argument("--root", type=Path, default=Path("runs"))

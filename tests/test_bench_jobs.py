@@ -65,7 +65,7 @@ def test_summary_of_a_replay_medians_ratio_and_breakdown():
 
 
 def test_interactions_over_the_blocks_are_steps_weighted_and_old_replays_still_summarise():
-    from pavedem.yade_scripts.bench_jobs import _interactions_line
+    from pavedem.yade_scripts.bench_jobs_summary import _interactions_line
 
     old = summarise_replay("x", _replay())  # a replay.json written before the counts were recorded
     assert old["n_interactions_mean_job"] is None and old["block_interactions_at_start"] == []
@@ -198,23 +198,32 @@ def test_sync_setting_is_checked():
 @pytest.mark.engine
 @pytest.mark.usefixtures("yade_available")
 def test_the_null_measurement_steps_the_same_physics_in_both_scenes(tmp_path, monkeypatch):
-    """PAVEDEM_BENCH_JOBS_NULL=1: the job's Python engines are off from its resume on, so the job's scene
-    and the stock scene are the same computation: the same contacts at the end of every block, no law
-    pass in the timed steps. What is left of the ratio is the comparison's own bias."""
+    """PAVEDEM_BENCH_JOBS_NULL=1: the job's Python engines are off from its resume on (none runs in the
+    warm-up either), so the job's scene and the stock scene are the same computation as long as the
+    job's stages leave its driven bodies' velocities alone: the same contacts at the end of every such
+    block. What is left of the ratio there is what the comparison itself costs."""
     from pavedem.yade_scripts.bench_jobs import run_bench
 
-    for name in ("BLOCKS", "SYNC", "SKIP_STEPS"):
+    for name in ("BLOCKS", "SYNC", "SKIP_STEPS", "ONLY", "CAI_RATES"):
         monkeypatch.delenv(f"PAVEDEM_BENCH_JOBS_{name}", raising=False)
     monkeypatch.setenv("PAVEDEM_BENCH_JOBS_NULL", "1")
-    j = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod"])["jobs"][0]
-    assert j["null"] and {"engine": "PyRunner", "label": "pavedem_laws_runner"} in j["nulled_engines"]
-    assert j["laws"]["passes"] == 0
-    passes = next(r for r in j["breakdown"] if r["label"] == "pavedem_laws_runner")
-    assert passes["exec_count"] == 0
-    replay = json.loads((tmp_path / "yi2021-dynmod-10-Hz" / "replay.json").read_text())
-    ends = [(b["n_interactions_end_job"], b["n_interactions_end_stock"]) for b in replay["blocks"]]
-    assert len(ends) == j["blocks"] and all(a == b > 0 for a, b in ends), ends
-    assert all(a == b for a, b in j["block_interactions_at_start"])  # the warm-up too stepped alike
+    result = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod", "dfos-4pb"])
+    assert result["null"] is True
+    for j in result["jobs"]:
+        assert j["null"] and {"engine": "PyRunner", "label": "pavedem_laws_runner"} in j["nulled_engines"]
+        assert j["python_calls_in_warmup"] == 0, j["name"]  # off from the resume, not from the timing on
+        assert j["laws"]["passes"] == 0
+        assert next(r for r in j["breakdown"] if r["label"] == "pavedem_laws_runner")["exec_count"] == 0
+        assert all(a == b > 0 for a, b in j["block_interactions_at_start"][:1]), j["name"]
+        slug = j["name"].replace(" ", "-")
+        replay = json.loads((tmp_path / slug / "replay.json").read_text())
+        steady = [b for b in replay["blocks"] if not b["kinematics_changed"]]
+        assert steady, j["name"]
+        assert all(b["n_interactions_end_job"] == b["n_interactions_end_stock"] > 0 for b in steady), j["name"]
+        assert j["blocks_kinematics_changed"] == [b["kinematics_changed"] for b in replay["blocks"]]
+    # the yi2021 platen is driven by a PyRunner, off here: its velocity stays, every block is steady
+    yi = next(j for j in result["jobs"] if j["name"].startswith("yi2021"))
+    assert not any(yi["blocks_kinematics_changed"])
     monkeypatch.setenv("PAVEDEM_BENCH_JOBS_NULL", "yes")
     from pavedem.errors import InputError
 
@@ -228,6 +237,8 @@ def test_cai_rates_setting_is_checked():
 
     assert _rates_override(None) is None and _rates_override(" ") is None
     assert _rates_override("0.00005") == (5e-5,) and _rates_override("0.005,0.0005") == (0.005, 0.0005)
-    for bad in ("fast", "0", "-0.005", "0.005,", "nan"):
+    for bad in ("fast", "0", "-0.005", "0.005,", "nan", "inf", "0.005,0.005"):
         with pytest.raises(InputError, match="PAVEDEM_BENCH_JOBS_CAI_RATES"):
             _rates_override(bad)
+    with pytest.raises(InputError, match="--quick"):  # the tiny specimen runs at one rate
+        _rates_override("0.00005", quick=True)

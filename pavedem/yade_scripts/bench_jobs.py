@@ -11,17 +11,16 @@
 
 from __future__ import annotations
 
-import math
 import os
 import re
-import statistics
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pavedem.yade_scripts.bench_jobs_summary import TARGET_RATIO, report_text, summarise_replay
+
 __all__ = ["run_bench", "bench_jobs", "summarise_replay", "BenchJob", "TARGET_RATIO", "QUICK_OVERRIDES"]
 
-TARGET_RATIO = 1.3  # issue 16: every job within 1.3 x its stock scene per step
 
 # --quick: tiny scenes, seconds per job (the test runs these)
 QUICK_OVERRIDES = {
@@ -156,13 +155,13 @@ def _dfos_jobs(root: Path, quick: bool, timeout_s: float, sizes: dict) -> list:
     ]
 
 
-def _cai_jobs(root: Path, quick: bool, preset: str, timeout_s: float, sizes: dict, rates=None) -> list:
-    """One job per lab rate (``rates``, else the case's three; one in --quick); loading from the `load` stage."""
+def _cai_jobs(root: Path, quick: bool, preset: str, timeout_s: float, sizes: dict, rates_1_s=None) -> list:
+    """One job per lab rate (``rates_1_s``, else the case's three; one in --quick); loading from the `load` stage."""
     from pavedem.workflows.cai2013 import CaiCsr, csr_params
     from pavedem.workflows.specimen import specimen_inputs, specimen_step
 
     case, overrides = _case("cai2013-csr", preset, quick)
-    maker = CaiCsr(case=case, rates_1_s=CAI_RATES_QUICK if quick else rates)
+    maker = CaiCsr(case=case, rates_1_s=CAI_RATES_QUICK if quick else rates_1_s)
     test = maker.validate()
     strength = maker.strengths(test)[0]
     spec = specimen_step(
@@ -226,14 +225,19 @@ def _yi_jobs(root: Path, quick: bool, timeout_s: float, sizes: dict) -> list:
 
 
 def bench_jobs(
-    root, quick: bool = False, cai_preset: str = "paper", only=None, timeout_s: float = 6 * 3600.0, cai_rates=None
+    root,
+    quick: bool = False,
+    cai_preset: str = "paper",
+    only=None,
+    timeout_s: float = 6 * 3600.0,
+    cai_rates_1_s=None,
 ):
     """The benchmark's jobs, their specimens built (``specimen_step``) under ``root/specimens``.
 
     ``quick``: tiny scenes, 3 blocks of a chunk each. Otherwise the quick presets of dfos-4pb
     and yi2021-dynmod (5 blocks of at least 600 steps) and cai2013-csr at ``cai_preset``
     (default the paper specimen) at the case's three rates (3 blocks of a recording chunk each,
-    about 5,000 steps at the paper preset; ``cai_rates``: some of the lab rates only). ``only``:
+    about 5,000 steps at the paper preset; ``cai_rates_1_s``: some of the lab rates only). ``only``:
     study names to keep (None: all).
     """
     root = Path(root)
@@ -241,7 +245,7 @@ def bench_jobs(
     cai = {"blocks": 3, "block_steps": 1}
     makers = {
         "dfos-4pb": lambda: _dfos_jobs(root, quick, timeout_s, small),
-        "cai2013-csr": lambda: _cai_jobs(root, quick, "quick" if quick else cai_preset, timeout_s, cai, cai_rates),
+        "cai2013-csr": lambda: _cai_jobs(root, quick, "quick" if quick else cai_preset, timeout_s, cai, cai_rates_1_s),
         "yi2021-dynmod": lambda: _yi_jobs(root, quick, timeout_s, small),
     }
     unknown = sorted(set(only or ()) - set(makers))
@@ -256,272 +260,6 @@ def bench_jobs(
     return jobs
 
 
-# -- from a replay to the benchmark's numbers ---------------------------------------------------------
-_PYTHON_PARTS = {
-    "nan_guard": "NaN guard (run_steps, every chunk)",
-    "on_chunk": "chunk recorders (run_steps on_chunk)",
-    "stop_when": "quasi-static / equilibrium checks (run_steps stop_when)",
-    "progress_records": "progress records",
-}
-_REST = "step loop, stage set-up and stage-end records (rest)"
-
-
-def _engine_part(engine: str, label: str) -> str:
-    if engine == "PyRunner":
-        if label.startswith("pavedem_laws"):
-            return f"law passes (PyRunner {label})"
-        if label == "sensor_exchange":
-            return "sensor exchange (PyRunner sensor_exchange)"
-        if label == "dynmod":
-            return "platen drive + recorder (PyRunner dynmod)"
-        return f"PyRunner {label or '(no label)'}"
-    return engine if not label else f"{engine} ({label})"
-
-
-def _median(values) -> float:
-    return float(statistics.median(values)) if values else float("nan")
-
-
-def summarise_replay(name: str, replay: dict) -> dict:
-    """ms per step of the job and of its stock scene, their ratio and the job's breakdown by engine.
-
-    ``replay`` is the ``replay.json`` of a `stock_replay` run. Per step figures are medians over
-    the blocks (``ratio_vs_stock``: the median of the per-block ratios, each job block beside
-    the stock block that followed it); the breakdown is over all blocks together: each
-    engine's YADE ``execTime``, the job's timed Python between steps, and the rest of the
-    job's wall time, as shares of that wall time (they add up to 1) and ms per step.
-    """
-    blocks = replay["blocks"]
-    if not blocks:
-        raise ValueError(f"{name}: the replay measured no block")
-    steps = sum(b["steps"] for b in blocks)
-    job_wall = sum(b["job_wall_s"] for b in blocks)
-    stock_wall = sum(b["stock_wall_s"] for b in blocks)
-
-    def per(key):
-        return [1e3 * b[key] / b["steps"] for b in blocks if b["steps"] > 0]
-
-    job_ms, stock_ms = per("job_wall_s"), per("stock_wall_s")
-    stock_engines = {(e["engine"], e["label"]): e for e in replay["engines_stock"]}
-    rows, accounted = [], 0.0
-    for e in replay["engines_job"]:
-        s = stock_engines.get((e["engine"], e["label"]))
-        rows.append(
-            {
-                "part": _engine_part(e["engine"], e["label"]),
-                "kind": "engine",
-                "engine": e["engine"],
-                "label": e["label"],
-                "exec_count": e["exec_count"],
-                "seconds": e["exec_time_s"],
-                "stock_ms_per_step": 1e3 * s["exec_time_s"] / steps if s else None,
-            }
-        )
-        accounted += e["exec_time_s"]
-    for key, seconds in replay["python_s"].items():
-        rows.append(
-            {
-                "part": _PYTHON_PARTS.get(key, key),
-                "kind": "python",
-                "engine": None,
-                "label": key,
-                "exec_count": replay["python_calls"].get(key),
-                "seconds": seconds,
-                "stock_ms_per_step": None,
-            }
-        )
-        accounted += seconds
-    stock_rest = stock_wall - sum(e["exec_time_s"] for e in replay["engines_stock"])
-    rows.append(
-        {
-            "part": _REST,
-            "kind": "rest",
-            "engine": None,
-            "label": "rest",
-            "exec_count": None,
-            "seconds": job_wall - accounted,
-            "stock_ms_per_step": 1e3 * stock_rest / steps,
-        }
-    )
-    for r in rows:
-        r["share"] = r["seconds"] / job_wall if job_wall > 0 else float("nan")
-        r["ms_per_step"] = 1e3 * r.pop("seconds") / steps
-    rows.sort(key=lambda r: -r["share"])
-    # what the job adds to YADE's own engines, from within the job's own blocks (steadier on a loaded
-    # machine than job / stock, whose blocks see different loads): 1 / (1 - share of the parts stock lacks)
-    extra = sum(r["share"] for r in rows if r["stock_ms_per_step"] is None)
-    snap, job, stock = replay["snapshot"], replay["job_at_load"], replay["stock_at_load"]
-    counted = [b for b in blocks if "n_interactions_start" in b]
-
-    def mean_interactions(start_key, end_key):
-        if not counted:
-            return None
-        return sum(b["steps"] * (b[start_key] + b[end_key]) / 2 for b in counted) / sum(b["steps"] for b in counted)
-
-    return {
-        "name": name,
-        "job": replay["job"],
-        "n_bodies": snap["n_bodies"],
-        "n_interactions": snap["n_interactions"],
-        "n_bodies_job_resumed": job["n_bodies"],
-        "n_interactions_job_resumed": job["n_interactions"],
-        "n_bodies_stock": stock["n_bodies"],
-        "n_interactions_stock": stock["n_interactions"],
-        "n_interactions_end_job": replay["end_job"]["n_interactions"],
-        "n_interactions_end_stock": replay["end_stock"]["n_interactions"],
-        # real interactions over the blocks (steps-weighted mean of each block's start and end)
-        "n_interactions_mean_job": mean_interactions("n_interactions_start", "n_interactions_end_job"),
-        "n_interactions_mean_stock": mean_interactions("n_interactions_start_stock", "n_interactions_end_stock"),
-        "block_interactions_at_start": [[b["n_interactions_start"], b["n_interactions_start_stock"]] for b in counted],
-        "stock_synced_each_block": bool(replay.get("stock_synced_each_block", False)),
-        "stock_syncs": int(replay.get("stock_syncs", 0)),
-        # the null measurement (PAVEDEM_BENCH_JOBS_NULL=1): the job's Python engines were off while timed
-        "null": bool(replay.get("null", False)),
-        "nulled_engines": replay.get("nulled_engines", []),
-        "dt_s": snap["dt_s"],
-        "dt_s_job_resumed": job["dt_s"],
-        "dt_s_stock": stock["dt_s"],
-        "law_functors_job": job.get("law_functors"),
-        "law_functors_stock": stock.get("law_functors"),
-        "n_python_engines_job": job.get("n_python_engines"),
-        "n_python_engines_stock": stock.get("n_python_engines"),
-        "snapshot_iter": snap["iter"],
-        "snapshot_file": snap["file"],
-        "warmup_steps": replay["warmup_steps"],
-        "checkpoint_write_s": snap.get("checkpoint_write_s"),
-        "snapshot_reused": bool(snap.get("reused")),
-        "loading_steps_before_snapshot": snap.get("loading_steps_before"),
-        "steps": steps,
-        "blocks": len(blocks),
-        "stop_reason": replay["stop_reason"],
-        "ms_per_step_job": _median(job_ms),
-        "ms_per_step_stock": _median(stock_ms),
-        "cpu_ms_per_step_job": _median(per("job_cpu_s")),
-        "cpu_ms_per_step_stock": _median(per("stock_cpu_s")),
-        "ratio_vs_stock": _median([j / s for j, s in zip(job_ms, stock_ms) if s > 0]),
-        "ratio_vs_stock_cpu": _median([j / s for j, s in zip(per("job_cpu_s"), per("stock_cpu_s")) if s > 0]),
-        "python_share": extra,
-        "ratio_from_breakdown": 1.0 / (1.0 - extra) if extra < 1 else float("inf"),
-        "block_ms_per_step_job": job_ms,
-        "block_ms_per_step_stock": stock_ms,
-        "wall_s_job": job_wall,
-        "wall_s_stock": stock_wall,
-        "breakdown": rows,
-        "dropped_engines": replay["dropped_engines"],
-        "laws": replay.get("laws"),
-        # the runtime's own timers over the same steps (inside the PyRunners: their execTime less the call)
-        "own_ms_per_step": {k: 1e3 * v / steps for k, v in replay.get("own_timers_s", {}).items()},
-    }
-
-
-def _pct(x: float) -> str:
-    return f"{100 * x:5.1f} %"
-
-
-def _checkpoint_line(j: dict) -> str:
-    """The cost of one checkpoint write, beside the interval at which workflow steps write them."""
-    import inspect
-
-    from pavedem.workflows.steps import yade_step
-
-    if j.get("checkpoint_write_s") is None:
-        return "  checkpoint write: not measured"
-    interval = inspect.signature(yade_step).parameters["checkpoint_interval_s"].default
-    return (
-        f"  checkpoint write (not in the blocks): {j['checkpoint_write_s']:.2f} s, "
-        f"{100 * j['checkpoint_write_s'] / interval:.2f} % of a run at one every {interval:g} s"
-    )
-
-
-def _interactions_line(j: dict) -> str:
-    """How alike the two scenes stayed: their mean real interactions over the blocks."""
-    if j.get("n_interactions_mean_job") is None:
-        return "  interactions over the blocks: not recorded"
-    how = (
-        "each stock block started from the job's scene at the start of its block"
-        if j["stock_synced_each_block"]
-        else "the stock scene ran on from the snapshot"
-    )
-    return (
-        f"  real interactions over the blocks (mean): job {j['n_interactions_mean_job']:,.0f}, stock "
-        f"{j['n_interactions_mean_stock']:,.0f} ({how})"
-    )
-
-
-def _text(result: dict) -> str:
-    jobs = result["jobs"]
-    head = (
-        f"{'job':<24} {'bodies':>7} {'contacts':>9} {'steps':>7} {'job ms/step':>12} {'stock ms/step':>14} "
-        f"{'ratio':>6} {'(CPU)':>6}  top costs (share of the job's time)"
-    )
-    lines = [
-        f"pavedem bench jobs{' --quick' if result['quick'] else ''}: each study's engine job as pavedem runs it "
-        "(resumed from its own checkpoint at the start of its loading) beside the same saved scene (bodies, "
-        f"contacts, time step) stepped by stock YADE without Python engines; {result['threads']} YADE thread(s)",
-        "(ms per step: wall, median of the interleaved job / stock blocks; ratio: median of the per-block "
-        "ratios, each job block against the stock block after it, by wall and by CPU time; on a loaded machine "
-        "the CPU ratio is the steadier one)",
-        *(
-            [
-                "NULL MEASUREMENT: the job's Python engines were switched off while timed; both scenes step the same "
-                "physics, so each ratio is the comparison's own bias (1 when the two scenes step alike)"
-            ]
-            if any(j.get("null") for j in jobs)
-            else []
-        ),
-        head,
-        "-" * len(head),
-    ]
-    for j in jobs:
-        top = ", ".join(f"{r['part'].split(' (')[0]} {100 * r['share']:.0f} %" for r in j["breakdown"][:3])
-        lines.append(
-            f"{j['name']:<24} {j['n_bodies']:>7,d} {j['n_interactions']:>9,d} {j['steps']:>7,d} "
-            f"{j['ms_per_step_job']:>12.3f} {j['ms_per_step_stock']:>14.3f} {j['ratio_vs_stock']:>6.2f} "
-            f"{j['ratio_vs_stock_cpu']:>6.2f}  {top}"
-        )
-    worst = max(jobs, key=lambda j: j["ratio_vs_stock"])
-    lines.append(
-        f"target: every ratio <= {TARGET_RATIO} (issue 16): "
-        f"{'met' if result['meets_target'] else 'MISSED'} (largest {worst['ratio_vs_stock']:.2f}, {worst['name']}; "
-        f"by CPU time {'met' if result['meets_target_cpu'] else 'missed'}, largest {result['ratio_max_cpu']:.2f})"
-    )
-    for j in jobs:
-        lines += [
-            "",
-            f"{j['name']} ({j['job']}, {j['preset']} preset{', tiny' if result['quick'] else ''}): "
-            f"{j['n_bodies']:,d} bodies, {j['n_interactions']:,d} interactions at the snapshot (step "
-            f"{j['snapshot_iter']:,d}, {j['loading_steps_before_snapshot'] or 0:,d} steps into the loading; resumed job {j['n_bodies_job_resumed']:,d} / "
-            f"{j['n_interactions_job_resumed']:,d}, stock replay {j['n_bodies_stock']:,d} / "
-            f"{j['n_interactions_stock']:,d}{'; snapshot of an earlier run' if j['snapshot_reused'] else ''}), dt {j['dt_s']:.3g} s, {j['warmup_steps']:,d} warm-up steps, "
-            f"{j['steps']:,d} timed steps in {j['blocks']} blocks ({j['stop_reason']})",
-            f"  job {j['ms_per_step_job']:.3f} ms/step (CPU {j['cpu_ms_per_step_job']:.3f}), stock "
-            f"{j['ms_per_step_stock']:.3f} ms/step (CPU {j['cpu_ms_per_step_stock']:.3f}), ratio "
-            f"{j['ratio_vs_stock']:.3f} (CPU {j['ratio_vs_stock_cpu']:.3f}; from the breakdown "
-            f"{j['ratio_from_breakdown']:.3f}: {100 * j['python_share']:.1f} % of the job outside YADE's engines); per block job "
-            + " ".join(f"{x:.2f}" for x in j["block_ms_per_step_job"])
-            + ", stock "
-            + " ".join(f"{x:.2f}" for x in j["block_ms_per_step_stock"])
-            + " ms/step"
-            + (
-                f"; law pass interval k = {j['laws']['k_end']} at the end, {j['laws']['passes']} passes"
-                if j.get("laws")
-                else ""
-            ),
-            _interactions_line(j),
-            _checkpoint_line(j),
-            *(
-                f"  {k.replace('_', ' ')} by the runtime's own timer: {v:.3f} ms/step"
-                for k, v in j["own_ms_per_step"].items()
-            ),
-            f"  {'part':<58} {'share':>7} {'ms/step':>9} {'stock ms/step':>14}",
-        ]
-        for r in j["breakdown"]:
-            stock = "" if r["stock_ms_per_step"] is None else f"{r['stock_ms_per_step']:.3f}"
-            lines.append(f"  {r['part']:<58} {_pct(r['share']):>7} {r['ms_per_step']:>9.3f} {stock:>14}")
-    lines += ["", f"run directory (snapshots, engine logs): {result['run_dir']}"]
-    return "\n".join(lines)
-
-
 def _flag(name: str, text: str | None) -> bool:
     """An on/off environment setting: unset, ``0`` or ``1``."""
     if text is None or text.strip() in ("", "0"):
@@ -533,21 +271,25 @@ def _flag(name: str, text: str | None) -> bool:
     raise InputError(name, text, "0 or 1")
 
 
-def _rates_override(text: str | None):
-    """``PAVEDEM_BENCH_JOBS_CAI_RATES``: a comma list of lab strain rates (1/s) for cai2013-csr; None if unset."""
+def _rates_override(text: str | None, quick: bool = False):
+    """``PAVEDEM_BENCH_JOBS_CAI_RATES``: a comma list of distinct lab strain rates (1/s) for cai2013-csr;
+    None if unset or blank. Refused with ``quick`` (the tiny specimen is timed at 0.005 1/s only)."""
     if text is None or not text.strip():
         return None
-    try:
-        rates = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        rates = ()
-    if not rates or not all(math.isfinite(r) and r > 0 for r in rates):
-        from pavedem.errors import InputError
+    from pavedem.cli.study_options import comma_list
+    from pavedem.config.validation import repeated_tags
+    from pavedem.errors import InputError
 
-        raise InputError(
-            "PAVEDEM_BENCH_JOBS_CAI_RATES", text, "a comma list of positive strain rates in 1/s, e.g. 0.00005"
-        )
-    return rates
+    name, expected = (
+        "PAVEDEM_BENCH_JOBS_CAI_RATES",
+        "a comma list of distinct positive strain rates in 1/s, e.g. 0.00005",
+    )
+    rates_1_s = comma_list(text, name, float, expected, positive=True)
+    if repeated_tags(rates_1_s, lambda r: f"{r:g}"):
+        raise InputError(name, text, expected)
+    if quick:
+        raise InputError(name, text, "unset with --quick (the tiny specimen is timed at 0.005 1/s only)")
+    return rates_1_s
 
 
 def _blocks_override(text: str | None):
@@ -577,10 +319,12 @@ def run_bench(
     timed blocks. ``PAVEDEM_BENCH_JOBS_SYNC=1`` starts every stock block from the job's scene at
     the start of the job's block (default: the stock scene runs on from the snapshot; see
     ``stock_replay.Replay`` for what each way costs the comparison). ``PAVEDEM_BENCH_JOBS_NULL=1``
-    is the null measurement: the job's Python engines are switched off when the timing starts,
-    so both scenes step the same physics and each ratio is the comparison's own bias.
+    is the null measurement: the job's Python engines are switched off from its resume on, so
+    both scenes step the same physics until the job's stages change the velocities of its
+    driven bodies (each block records it; ``ratio_vs_stock_steady`` leaves those blocks out):
+    the ratio is then what the comparison itself costs.
     ``PAVEDEM_BENCH_JOBS_CAI_RATES`` (a comma list, e.g. ``0.00005``) times cai2013-csr at those
-    lab rates only (not with ``quick``). ``run_dir`` (default
+    lab rates only (refused with ``quick``). ``run_dir`` (default
     ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
     (the jobs are not re-run up to their loading when their parameters are unchanged).
     """
@@ -600,8 +344,10 @@ def run_bench(
     blocks = _blocks_override(os.environ.get("PAVEDEM_BENCH_JOBS_BLOCKS"))
     sync = _flag("PAVEDEM_BENCH_JOBS_SYNC", os.environ.get("PAVEDEM_BENCH_JOBS_SYNC"))
     null = _flag("PAVEDEM_BENCH_JOBS_NULL", os.environ.get("PAVEDEM_BENCH_JOBS_NULL"))
-    cai_rates = _rates_override(os.environ.get("PAVEDEM_BENCH_JOBS_CAI_RATES"))
-    jobs = bench_jobs(root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s, cai_rates=cai_rates)
+    cai_rates_1_s = _rates_override(os.environ.get("PAVEDEM_BENCH_JOBS_CAI_RATES"), quick)
+    jobs = bench_jobs(
+        root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s, cai_rates_1_s=cai_rates_1_s
+    )
     rows = []
     for job in jobs:
         job.skip_steps, job.sync_stock, job.null = int(skip_steps), sync, null
@@ -622,7 +368,9 @@ def run_bench(
         "meets_target": all(r["ratio_vs_stock"] <= TARGET_RATIO for r in rows),
         "ratio_max_cpu": max(r["ratio_vs_stock_cpu"] for r in rows),
         "meets_target_cpu": all(r["ratio_vs_stock_cpu"] <= TARGET_RATIO for r in rows),
+        "null": null,  # the null measurement: the ratios are the comparison's own, not a job's
+        "cai_rates_1_s": list(cai_rates_1_s) if cai_rates_1_s else None,
         "run_dir": str(root),
     }
-    result["text"] = _text(result)
+    result["text"] = report_text(result)
     return result

@@ -139,6 +139,20 @@ def _counts() -> dict:
     }
 
 
+def _python_calls() -> int:
+    """Calls of the current scene's Python engines so far (YADE's execCount: counted while timing is on)."""
+    from yade import O
+
+    return sum(int(e.execCount) for e in O.engines if is_python_engine(e))
+
+
+def _kinematics() -> list:
+    """Velocities and angular velocities of the current scene's non-dynamic bodies (what a job drives)."""
+    from yade import O
+
+    return [(b.id, tuple(b.state.vel), tuple(b.state.angVel)) for b in O.bodies if b is not None and not b.dynamic]
+
+
 class _Block(NamedTuple):
     """Where the job's open block started: its step, clocks and real interactions (job, stock)."""
 
@@ -172,10 +186,13 @@ class Replay:
     def __init__(self, blocks: int, block_steps: int, sync_file: Path | None = None, null: bool = False):
         self.blocks, self.block_steps = int(blocks), int(block_steps)
         self.sync_file = Path(sync_file) if sync_file is not None else None
-        # the null measurement: the job's Python engines switched off when the timing starts, so that
-        # both scenes step the same physics and the ratio is the comparison's own bias (ideally 1)
+        # the null measurement: the job's Python engines switched off from its resume on, so that both
+        # scenes step the same physics (up to what the job's stages set between chunks: the kinematics
+        # check below) and the ratio is what the comparison itself costs (ideally 1)
         self.null = bool(null)
         self.nulled: list = []
+        self._python_calls_at_resume = None
+        self.python_calls_in_warmup = None  # Python engine calls between the resume and the timing
         # (position, engine, label) -> [seconds, count] of the stock scenes a sync replaced
         self._stock_times: dict = {}
         self.syncs = 0
@@ -189,6 +206,7 @@ class Replay:
         self.stop_reason = None
         self._scenes = None
         self._block = None
+        self._kinematics0 = None
         self._passes0 = 0
         self._own0 = {}
 
@@ -261,11 +279,22 @@ class Replay:
         ]
         return rows
 
+    def mark_resume(self) -> None:
+        """Called in the job's scene right after its restore: count its Python engines' calls from here.
+
+        YADE counts engine calls only with timing on, so it goes on now (the counts and times are
+        reset when the timing starts); the warm-up's calls are then ``python_calls_in_warmup``."""
+        from yade import O
+
+        O.timingEnabled = True
+        self._python_calls_at_resume = _python_calls()
+
     def null_python(self) -> None:
         """The null measurement: switch off the job's Python engines (called in the job's scene).
 
         Called right after the job's scene is restored, so that the warm-up steps too are the
-        stock physics, and again when the timing starts."""
+        stock physics, again when the timing starts and at every block start (an engine the job
+        added or revived since is switched off before it is timed)."""
         from yade import O
 
         if not self.null:
@@ -283,7 +312,8 @@ class Replay:
         now, cpu = time.perf_counter(), time.process_time()
         if self._block is None:
             self.warmup_steps = int(O.iter) - self.job_at_load["iter"]
-            self.null_python()  # again, in case the job's resume added one
+            if self._python_calls_at_resume is not None:  # null: none, they were off from the resume on
+                self.python_calls_in_warmup = _python_calls() - self._python_calls_at_resume
             if self.sync_file is None:  # synced, the first block replaces the stock scene anyway
                 self._step_stock(self.warmup_steps)
             O.timingEnabled = True
@@ -319,6 +349,7 @@ class Replay:
     def _start_block(self) -> None:
         from yade import O
 
+        self.null_python()
         if self.sync_file is not None:
             self._sync_stock()
         job_scene, stock_scene = self._scenes
@@ -326,6 +357,7 @@ class Replay:
         n_stock = int(O.interactions.countReal())
         O.switchToScene(job_scene)
         n = int(O.interactions.countReal())
+        self._kinematics0 = _kinematics()
         self._block = _Block(int(O.iter), time.perf_counter(), time.process_time(), n, n_stock)
 
     def _step_stock(self, steps: int) -> tuple:
@@ -363,6 +395,10 @@ class Replay:
                 "n_interactions_start_stock": b.n_real_stock,
                 "n_interactions_end_job": n_job,
                 "n_interactions_end_stock": n_stock,
+                # the job's stages set the velocities of its driven bodies (rollers, platens) between
+                # chunks; the stock scene keeps those of the block's start, so after a change the
+                # two scenes step different physics for the rest of the block
+                "kinematics_changed": _kinematics() != self._kinematics0,
             }
         )
 
@@ -380,6 +416,7 @@ class Replay:
             "dropped_engines": self.dropped,
             "null": self.null,
             "nulled_engines": self.nulled,
+            "python_calls_in_warmup": self.python_calls_in_warmup,
             "blocks": self.rows,
             "stop_reason": self.stop_reason,
             "python_s": dict(self.timers.seconds),
@@ -499,8 +536,9 @@ def run(ctx):
     loading), ``stop_stages`` (stage names at which the job is stopped: its loading is over),
     ``blocks``, ``block_steps``, ``sync_stock`` (default false: the stock scene runs on from the
     snapshot; true: every stock block starts from the job's scene at the start of the job's block),
-    ``null`` (default false; true: the job's Python engines are switched off when the timing
-    starts, so both scenes step the same physics: the ratio is then the comparison's own bias).
+    ``null`` (default false; true: the job's Python engines are switched off from its resume on,
+    so both scenes step the same physics until the job's stages change its driven bodies'
+    velocities, which each block records: the ratio is then what the comparison itself costs).
     The job's own checkpoint (``job/checkpoint-00001``) is kept: its scene is the snapshot. A
     later run in the same directory with the same job, parameters, seed and skip times the
     same snapshot again without re-running the job up to it (``snapshot_reused``): the way to
@@ -529,6 +567,7 @@ def run(ctx):
     replay.snapshot = dict(snapshot, file=str(folder.relative_to(ctx.run_dir) / checkpoint.SCENE_FILE), reused=reused)
     second = BenchContext(p["job_params"], job_dir, seed, *stages, replay=replay)
     second.restore(checkpoint.read_checkpoint(folder))
+    replay.mark_resume()
     replay.null_python()
     replay.load_stock(folder / checkpoint.SCENE_FILE)
     with _timed_loop(module, replay.timers):
