@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import tempfile
+from pathlib import Path
 
 import pytest
 
@@ -88,6 +89,24 @@ def test_interactions_over_the_blocks_are_steps_weighted_and_old_replays_still_s
     assert "ran on from the snapshot" in _interactions_line(new)
     synced = summarise_replay("x", _replay(blocks=blocks, stock_synced_each_block=True, stock_syncs=2))
     assert synced["stock_syncs"] == 2 and "started from the job's scene" in _interactions_line(synced)
+    # per contact: each block's job / stock time per step per mean contact of the block, then the median
+    # (block 1: 10 / 19 against 5 / 17 ms per contact-step; block 2: 12 / 17 against (2 / 0.3) / 12)
+    per = [(10.0 / 19) / (5.0 / 17), (12.0 / 17) / ((2.0 / 0.3) / 12)]
+    assert new["ratio_per_interaction"] == pytest.approx(sum(per) / 2)
+    assert old["ratio_per_interaction"] is None
+
+
+def test_the_steady_ratio_leaves_out_blocks_whose_driven_bodies_moved_otherwise():
+    blocks = _replay()["blocks"]
+    old = summarise_replay("x", _replay())  # before the record: not a claim that nothing moved
+    assert old["blocks_kinematics_differ"] == [None, None] and old["ratio_vs_stock_steady"] is None
+    blocks[0]["kinematics_differ"], blocks[1]["kinematics_differ"] = False, True
+    one = summarise_replay("x", _replay(blocks=blocks))
+    assert one["blocks_kinematics_differ"] == [False, True]
+    assert one["ratio_vs_stock_steady"] == pytest.approx(2.0)  # block 1 alone: 1.0 / 0.5
+    blocks[0]["kinematics_differ"] = True
+    none = summarise_replay("x", _replay(blocks=blocks))
+    assert none["ratio_vs_stock_steady"] != none["ratio_vs_stock_steady"]  # NaN: no steady block
 
 
 def test_a_replay_without_blocks_is_refused():
@@ -201,29 +220,29 @@ def test_the_null_measurement_steps_the_same_physics_in_both_scenes(tmp_path, mo
     """PAVEDEM_BENCH_JOBS_NULL=1: the job's Python engines are off from its resume on (none runs in the
     warm-up either), so the job's scene and the stock scene are the same computation as long as the
     job's stages leave its driven bodies' velocities alone: the same contacts at the end of every such
-    block. What is left of the ratio there is what the comparison itself costs."""
+    block. What is left of the ratio there is what the comparison itself costs; a null run gives no
+    target verdict."""
     from pavedem.yade_scripts.bench_jobs import run_bench
 
     for name in ("BLOCKS", "SYNC", "SKIP_STEPS", "ONLY", "CAI_RATES"):
         monkeypatch.delenv(f"PAVEDEM_BENCH_JOBS_{name}", raising=False)
     monkeypatch.setenv("PAVEDEM_BENCH_JOBS_NULL", "1")
     result = run_bench(quick=True, run_dir=tmp_path, only=["yi2021-dynmod", "dfos-4pb"])
-    assert result["null"] is True
+    assert result["null"] is True and result["meets_target"] is None and "NULL MEASUREMENT" in result["text"]
     for j in result["jobs"]:
         assert j["null"] and {"engine": "PyRunner", "label": "pavedem_laws_runner"} in j["nulled_engines"]
         assert j["python_calls_in_warmup"] == 0, j["name"]  # off from the resume, not from the timing on
         assert j["laws"]["passes"] == 0
         assert next(r for r in j["breakdown"] if r["label"] == "pavedem_laws_runner")["exec_count"] == 0
         assert all(a == b > 0 for a, b in j["block_interactions_at_start"][:1]), j["name"]
-        slug = j["name"].replace(" ", "-")
-        replay = json.loads((tmp_path / slug / "replay.json").read_text())
-        steady = [b for b in replay["blocks"] if not b["kinematics_changed"]]
+        replay = json.loads((Path(j["run_dir"]) / "replay.json").read_text())
+        steady = [b for b in replay["blocks"] if not b["kinematics_differ"]]
         assert steady, j["name"]
         assert all(b["n_interactions_end_job"] == b["n_interactions_end_stock"] > 0 for b in steady), j["name"]
-        assert j["blocks_kinematics_changed"] == [b["kinematics_changed"] for b in replay["blocks"]]
+        assert j["blocks_kinematics_differ"] == [b["kinematics_differ"] for b in replay["blocks"]]
     # the yi2021 platen is driven by a PyRunner, off here: its velocity stays, every block is steady
     yi = next(j for j in result["jobs"] if j["name"].startswith("yi2021"))
-    assert not any(yi["blocks_kinematics_changed"])
+    assert yi["blocks_kinematics_differ"] == [False] * yi["blocks"]
     monkeypatch.setenv("PAVEDEM_BENCH_JOBS_NULL", "yes")
     from pavedem.errors import InputError
 

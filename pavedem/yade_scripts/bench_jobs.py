@@ -320,9 +320,10 @@ def run_bench(
     the start of the job's block (default: the stock scene runs on from the snapshot; see
     ``stock_replay.Replay`` for what each way costs the comparison). ``PAVEDEM_BENCH_JOBS_NULL=1``
     is the null measurement: the job's Python engines are switched off from its resume on, so
-    both scenes step the same physics until the job's stages change the velocities of its
-    driven bodies (each block records it; ``ratio_vs_stock_steady`` leaves those blocks out):
-    the ratio is then what the comparison itself costs.
+    both scenes step the same physics but where the job's stages set the velocities of its
+    driven bodies otherwise than the stock scene's (each block records it;
+    ``ratio_vs_stock_steady`` leaves those blocks out): the ratio is then what the comparison
+    itself costs.
     ``PAVEDEM_BENCH_JOBS_CAI_RATES`` (a comma list, e.g. ``0.00005``) times cai2013-csr at those
     lab rates only (refused with ``quick``). ``run_dir`` (default
     ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
@@ -365,9 +366,10 @@ def run_bench(
         "threads": yade_threads(),
         "target_ratio_max": TARGET_RATIO,
         "ratio_max": max(r["ratio_vs_stock"] for r in rows),
-        "meets_target": all(r["ratio_vs_stock"] <= TARGET_RATIO for r in rows),
+        # a null run's ratios are the comparison's, not the jobs': no target verdict
+        "meets_target": None if null else all(r["ratio_vs_stock"] <= TARGET_RATIO for r in rows),
         "ratio_max_cpu": max(r["ratio_vs_stock_cpu"] for r in rows),
-        "meets_target_cpu": all(r["ratio_vs_stock_cpu"] <= TARGET_RATIO for r in rows),
+        "meets_target_cpu": None if null else all(r["ratio_vs_stock_cpu"] <= TARGET_RATIO for r in rows),
         "null": null,  # the null measurement: the ratios are the comparison's own, not a job's
         "cai_rates_1_s": list(cai_rates_1_s) if cai_rates_1_s else None,
         "run_dir": str(root),

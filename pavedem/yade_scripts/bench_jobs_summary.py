@@ -35,6 +35,39 @@ def _median(values) -> float:
     return float(statistics.median(values)) if values else float("nan")
 
 
+def _steady_ratio(blocks) -> float | None:
+    """Median job / stock ratio over the blocks whose driven bodies moved alike in both scenes.
+
+    None when a block has no record (an older replay); NaN when no block is steady."""
+    if any(b.get("kinematics_differ") is None for b in blocks):
+        return None
+    return _median(
+        [
+            b["job_wall_s"] / b["stock_wall_s"]
+            for b in blocks
+            if b["steps"] > 0 and b["stock_wall_s"] > 0 and not b["kinematics_differ"]
+        ]
+    )
+
+
+def _per_interaction_ratio(blocks) -> float | None:
+    """Median over the blocks of job / stock time per step per real interaction (None: not recorded).
+
+    An unsynced stock scene drifts (without the law passes its bonds break sooner) and a step costs
+    about in proportion to the contacts, so this is the ratio against a stock scene of the job's own
+    contact count; each block's contacts are the mean of its start and end. It scales the whole
+    step by the contacts, although the integrator's share goes with the bodies (a tenth or so)."""
+    rows = []
+    for b in blocks:
+        if "n_interactions_start" not in b or b["steps"] <= 0 or b["stock_wall_s"] <= 0:
+            continue
+        n_job = (b["n_interactions_start"] + b["n_interactions_end_job"]) / 2
+        n_stock = (b["n_interactions_start_stock"] + b["n_interactions_end_stock"]) / 2
+        if n_job > 0 and n_stock > 0:
+            rows.append((b["job_wall_s"] / n_job) / (b["stock_wall_s"] / n_stock))
+    return _median(rows) if rows else None
+
+
 def summarise_replay(name: str, replay: dict) -> dict:
     """ms per step of the job and of its stock scene, their ratio and the job's breakdown by engine.
 
@@ -113,7 +146,6 @@ def summarise_replay(name: str, replay: dict) -> dict:
 
     n_mean_job = mean_interactions("n_interactions_start", "n_interactions_end_job")
     n_mean_stock = mean_interactions("n_interactions_start_stock", "n_interactions_end_stock")
-    ratio = _median([j / s for j, s in zip(job_ms, stock_ms) if s > 0])
     return {
         "name": name,
         "job": replay["job"],
@@ -135,16 +167,10 @@ def summarise_replay(name: str, replay: dict) -> dict:
         "null": bool(replay.get("null", False)),
         "nulled_engines": replay.get("nulled_engines", []),
         "python_calls_in_warmup": replay.get("python_calls_in_warmup"),
-        # blocks in which the job's stages changed its driven bodies' velocities (the stock scene kept
-        # the block's first ones), and the ratio over the other blocks
-        "blocks_kinematics_changed": [bool(b.get("kinematics_changed", False)) for b in blocks],
-        "ratio_vs_stock_steady": _median(
-            [
-                b["job_wall_s"] / b["stock_wall_s"]
-                for b in blocks
-                if b["steps"] > 0 and b["stock_wall_s"] > 0 and not b.get("kinematics_changed", False)
-            ]
-        ),
+        # blocks in which the job's driven bodies moved otherwise than the stock scene's (None: a replay
+        # from before the record), and the ratio over the other blocks (None unless every block has it)
+        "blocks_kinematics_differ": [b.get("kinematics_differ") for b in blocks],
+        "ratio_vs_stock_steady": _steady_ratio(blocks),
         "dt_s": snap["dt_s"],
         "dt_s_job_resumed": job["dt_s"],
         "dt_s_stock": stock["dt_s"],
@@ -165,14 +191,9 @@ def summarise_replay(name: str, replay: dict) -> dict:
         "ms_per_step_stock": _median(stock_ms),
         "cpu_ms_per_step_job": _median(per("job_cpu_s")),
         "cpu_ms_per_step_stock": _median(per("stock_cpu_s")),
-        "ratio_vs_stock": ratio,
+        "ratio_vs_stock": _median([j / s for j, s in zip(job_ms, stock_ms) if s > 0]),
         "ratio_vs_stock_cpu": _median([j / s for j, s in zip(per("job_cpu_s"), per("stock_cpu_s")) if s > 0]),
-        # per contact: the ratio times stock / job mean real interactions. An unsynced stock scene drifts
-        # (without the law passes its bonds break sooner, and a step costs about in proportion to the
-        # contacts), so this is the ratio against a stock scene of the job's own contact count
-        "ratio_per_interaction": (
-            ratio * n_mean_stock / n_mean_job if n_mean_job and n_mean_stock is not None else None
-        ),
+        "ratio_per_interaction": _per_interaction_ratio(blocks),
         "python_share": extra,
         "ratio_from_breakdown": 1.0 / (1.0 - extra) if extra < 1 else float("inf"),
         "block_ms_per_step_job": job_ms,
@@ -238,8 +259,9 @@ def report_text(result: dict) -> str:
         "the CPU ratio is the steadier one)",
         *(
             [
-                "NULL MEASUREMENT: the job's Python engines were switched off while timed; both scenes step the same "
-                "physics, so each ratio is the comparison's own bias (1 when the two scenes step alike)"
+                "NULL MEASUREMENT: the job's Python engines were off from its resume on; both scenes step the same "
+                "physics but in blocks where the job's driven bodies moved otherwise (below), so each ratio is what "
+                "the comparison itself costs (1 when the two scenes step alike)"
             ]
             if any(j.get("null") for j in jobs)
             else []
@@ -256,12 +278,18 @@ def report_text(result: dict) -> str:
         )
     worst = max(jobs, key=lambda j: j["ratio_vs_stock"])
     if result.get("null"):
-        lines += [
-            f"{j['name']}: null ratio {j['ratio_vs_stock']:.3f} over all blocks, {j['ratio_vs_stock_steady']:.3f} over "
-            f"the {j['blocks_kinematics_changed'].count(False)} blocks in which the job left its driven bodies' "
-            f"velocities alone; Python engine calls between the resume and the timing: {j['python_calls_in_warmup']}"
-            for j in jobs
-        ]
+        for j in jobs:
+            differ = j["blocks_kinematics_differ"]
+            steady = j["ratio_vs_stock_steady"]
+            lines.append(
+                f"{j['name']}: null ratio {j['ratio_vs_stock']:.3f} over all blocks; "
+                + (
+                    f"{steady:.3f} over the {differ.count(False)} blocks whose driven bodies moved alike in both scenes"
+                    if steady is not None
+                    else "driven bodies not recorded (an older replay)"
+                )
+                + f"; Python engine calls between the resume and the timing: {j['python_calls_in_warmup']}"
+            )
     else:
         lines.append(
             f"target: every ratio <= {TARGET_RATIO} (issue 16): "

@@ -146,11 +146,18 @@ def _python_calls() -> int:
     return sum(int(e.execCount) for e in O.engines if is_python_engine(e))
 
 
-def _kinematics() -> list:
-    """Velocities and angular velocities of the current scene's non-dynamic bodies (what a job drives)."""
+def _driven_ids() -> list:
+    """Ids of the current scene's non-dynamic bodies (rollers, platens, a driven sensor surface)."""
     from yade import O
 
-    return [(b.id, tuple(b.state.vel), tuple(b.state.angVel)) for b in O.bodies if b is not None and not b.dynamic]
+    return [b.id for b in O.bodies if b is not None and not b.dynamic]
+
+
+def _kinematics(ids) -> list:
+    """Velocities and angular velocities of the bodies ``ids`` of the current scene (what a job drives)."""
+    from yade import O
+
+    return [(tuple(O.bodies[i].state.vel), tuple(O.bodies[i].state.angVel)) for i in ids]
 
 
 class _Block(NamedTuple):
@@ -187,8 +194,9 @@ class Replay:
         self.blocks, self.block_steps = int(blocks), int(block_steps)
         self.sync_file = Path(sync_file) if sync_file is not None else None
         # the null measurement: the job's Python engines switched off from its resume on, so that both
-        # scenes step the same physics (up to what the job's stages set between chunks: the kinematics
-        # check below) and the ratio is what the comparison itself costs (ideally 1)
+        # scenes step the same physics (but where the job's stages set its driven bodies' velocities
+        # otherwise than the stock scene's: each block's kinematics_differ) and the ratio is what the
+        # comparison itself costs (ideally 1)
         self.null = bool(null)
         self.nulled: list = []
         self._python_calls_at_resume = None
@@ -207,6 +215,7 @@ class Replay:
         self._scenes = None
         self._block = None
         self._kinematics0 = None
+        self._driven = []
         self._passes0 = 0
         self._own0 = {}
 
@@ -221,6 +230,7 @@ class Replay:
 
         job_scene = O.thisScene
         self.job_at_load = _counts()
+        self._driven = _driven_ids()
         stock_scene = O.addScene()
         O.switchToScene(stock_scene)
         self.dropped = self._load_without_python(Path(scene_file))
@@ -282,8 +292,9 @@ class Replay:
     def mark_resume(self) -> None:
         """Called in the job's scene right after its restore: count its Python engines' calls from here.
 
-        YADE counts engine calls only with timing on, so it goes on now (the counts and times are
-        reset when the timing starts); the warm-up's calls are then ``python_calls_in_warmup``."""
+        YADE counts engine calls only with timing on, so it goes on now (the replay resets the
+        counts and times itself when its timing starts); the warm-up's calls are then
+        ``python_calls_in_warmup``."""
         from yade import O
 
         O.timingEnabled = True
@@ -357,7 +368,7 @@ class Replay:
         n_stock = int(O.interactions.countReal())
         O.switchToScene(job_scene)
         n = int(O.interactions.countReal())
-        self._kinematics0 = _kinematics()
+        self._kinematics0 = _kinematics(self._driven)
         self._block = _Block(int(O.iter), time.perf_counter(), time.process_time(), n, n_stock)
 
     def _step_stock(self, steps: int) -> tuple:
@@ -382,7 +393,12 @@ class Replay:
         b = self._block
         steps = int(O.iter) - b.iter0
         n_job = int(O.interactions.countReal())
+        job_end = _kinematics(self._driven)
         stock_wall_s, stock_cpu_s, n_stock = self._step_stock(steps)
+        job_scene, stock_scene = self._scenes
+        O.switchToScene(stock_scene)
+        stock_now = _kinematics(self._driven)  # unsynced: the snapshot's all along; synced: the block start's
+        O.switchToScene(job_scene)
         self.rows.append(
             {
                 "steps": steps,
@@ -396,9 +412,9 @@ class Replay:
                 "n_interactions_end_job": n_job,
                 "n_interactions_end_stock": n_stock,
                 # the job's stages set the velocities of its driven bodies (rollers, platens) between
-                # chunks; the stock scene keeps those of the block's start, so after a change the
-                # two scenes step different physics for the rest of the block
-                "kinematics_changed": _kinematics() != self._kinematics0,
+                # chunks, and the stock scene (no Python) keeps the ones it was given: where the job's
+                # differed from the stock's at the block's start or end, the two stepped other physics
+                "kinematics_differ": job_end != stock_now or self._kinematics0 != stock_now,
             }
         )
 
@@ -537,8 +553,9 @@ def run(ctx):
     ``blocks``, ``block_steps``, ``sync_stock`` (default false: the stock scene runs on from the
     snapshot; true: every stock block starts from the job's scene at the start of the job's block),
     ``null`` (default false; true: the job's Python engines are switched off from its resume on,
-    so both scenes step the same physics until the job's stages change its driven bodies'
-    velocities, which each block records: the ratio is then what the comparison itself costs).
+    so both scenes step the same physics but where the job's stages set its driven bodies'
+    velocities otherwise than the stock scene's, which each block records: the ratio is then what
+    the comparison itself costs).
     The job's own checkpoint (``job/checkpoint-00001``) is kept: its scene is the snapshot. A
     later run in the same directory with the same job, parameters, seed and skip times the
     same snapshot again without re-running the job up to it (``snapshot_reused``): the way to
