@@ -117,3 +117,33 @@ def test_report_of_the_papers_own_numbers_finds_the_papers_conclusion(tmp_path):
     ours = pd.read_csv(tmp_path / "analysis" / "anova.csv").set_index("source")
     paper = pd.read_csv(tmp_path / "analysis-paper" / "anova.csv").set_index("source")
     pd.testing.assert_frame_equal(ours, paper)
+
+
+def test_a_sweep_made_before_the_sensor_fields_keeps_its_runs_hashes_on_resume(tmp_path):
+    """A batch run made before 2026-12-24 hashed a case without ``sensor.stable_step`` and
+    ``sensor.mass_factor``; resumed today, its stored case is filled with their former values
+    (``config.case.with_former_defaults``) and must hash as it did, or every finished run of the sweep
+    is made again. Today's defaults (another sub-stepping) hash otherwise."""
+    from pavedem.batch.plan import expand_runs
+    from pavedem.config import load_case
+    from pavedem.config.case import Case, with_former_defaults
+    from pavedem.workflows.dfos_orthogonal import FACTOR_KEYS, RUN_ONE, DfosOrthogonal
+
+    today = load_case("dfos-4pb")
+    old_dump = today.model_dump(mode="json")
+    for key in ("stable_step", "mass_factor"):  # an inputs.json of 2026-12-23
+        del old_dump["sensor"][key]
+    resumed = Case.model_validate(with_former_defaults(old_dump))
+    maker = DfosOrthogonal(case=resumed, runs=("run01", "run16"))
+    design = maker.design()
+    runs = maker.batch_runs(design, tmp_path)
+    # the hashes the sweep wrote then: the same base, its case as it was stored
+    base_then = {"case": {**old_dump, "sensor": {**old_dump["sensor"], "section": "rectangular"}}}
+    base_then.update(reference_root=str(tmp_path.resolve()), timeout_s=maker.timeout_s)
+    then = expand_runs(base_then, design, RUN_ONE, [resumed.seed], seed_key="case.seed", keys=FACTOR_KEYS)
+    assert [r.input_hash for r in runs] == [r.input_hash for r in then]
+    # the run itself gets the filled case (the former sub-stepping), not the hashed view
+    assert runs[0].case["case"]["sensor"]["stable_step"] == "bound"
+    assert runs[0].case["case"]["sensor"]["mass_factor"] == 1.0
+    fresh = DfosOrthogonal(case=today, runs=("run01", "run16")).batch_runs(design, tmp_path)
+    assert not {r.input_hash for r in fresh} & {r.input_hash for r in then}

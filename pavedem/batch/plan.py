@@ -105,6 +105,7 @@ def expand_runs(
     seeds: list[int] | None = None,
     seed_key: str = "seed",
     keys: dict | None = None,
+    hash_view=None,
 ) -> list[RunSpec]:
     """Expand a base case, a design and seeds into runs (design order, seeds innermost).
 
@@ -121,6 +122,9 @@ def expand_runs(
     keys : dict, optional
         Design factor name -> case key, when they differ (e.g. ``modulus_pa`` ->
         ``sensor.modulus_pa`` for the built-in ``dfos-table9`` run list).
+    hash_view : callable, optional
+        What of each run's case its input hash covers (default: all of it); the run itself gets
+        the whole case.
     """
     keys = {} if keys is None else keys
     if not isinstance(keys, dict) or not all(isinstance(v, str) and v for v in keys.values()):
@@ -154,7 +158,8 @@ def expand_runs(
             if seed is not None:
                 set_key(case, seed_key, seed, must_exist=False)
             name = run_name if seed is None else f"{run_name}-s{seed}"
-            runs.append(RunSpec(name, case, factors, seed, input_hash({"run_one": run_one, "case": case})))
+            hashed = case if hash_view is None else hash_view(case)
+            runs.append(RunSpec(name, case, factors, seed, input_hash({"run_one": run_one, "case": hashed})))
     names = [r.name for r in runs]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

@@ -84,6 +84,20 @@ ADDED_FIELDS = {
 }
 
 
+def without_former_defaults(case: dict) -> dict:
+    """A case dump with each field of ``ADDED_FIELDS`` left out where it holds the former behaviour.
+
+    What a batch hashes for its runs: a run made before a field was added hashed a case without
+    it, and the same case resumed today (``with_former_defaults`` fills the field with that value)
+    must hash alike, or its finished runs would be made again. A field at any other value (today's
+    default, a user's choice) stays and is hashed; the dict itself is left as it is."""
+    out = dict(case)
+    for (section, key), value in ADDED_FIELDS.items():
+        if isinstance(out.get(section), dict) and out[section].get(key, object()) == value:
+            out[section] = {k: v for k, v in out[section].items() if k != key}
+    return out
+
+
 def with_former_defaults(case: dict) -> dict:
     """A stored case (``inputs.json``'s ``case``) with the fields added since it was written filled in
     as they then behaved (``ADDED_FIELDS``); the stored dict itself is left as it is."""

@@ -271,12 +271,22 @@ class DfosOrthogonal:
     def batch_runs(self, design, reference_root) -> list:
         """The batch's runs: one per design run and seed, named ``run01-s1`` and so on."""
         from pavedem.batch.plan import expand_runs
+        from pavedem.config.case import without_former_defaults
 
         base_case = self.case.model_dump(mode="json")
         base_case["sensor"]["section"] = "rectangular"
         base = {"case": base_case, "reference_root": str(Path(reference_root).resolve()), "timeout_s": self.timeout_s}
         seeds = [self.case.seed + k for k in range(self.seeds)]
-        return expand_runs(base, design, RUN_ONE, seeds, seed_key="case.seed", keys=FACTOR_KEYS)
+        # a batch made before a case field was added keeps its finished runs on resume (config.case)
+        return expand_runs(
+            base,
+            design,
+            RUN_ONE,
+            seeds,
+            seed_key="case.seed",
+            keys=FACTOR_KEYS,
+            hash_view=lambda doc: {**doc, "case": without_former_defaults(doc["case"])},
+        )
 
     def make(self, run) -> dict:
         """Run the references, the batch, the analysis and the report in ``run`` (a RunDir)."""
