@@ -232,6 +232,7 @@ def test_the_null_measurement_steps_the_same_physics_in_both_scenes(tmp_path, mo
     for j in result["jobs"]:
         assert j["null"] and {"engine": "PyRunner", "label": "pavedem_laws_runner"} in j["nulled_engines"]
         assert j["python_calls_in_warmup"] == 0, j["name"]  # off from the resume, not from the timing on
+        assert j["n_python_engines_job"] == 0 == j["n_python_engines_stock"]  # no live one in either scene
         assert j["laws"]["passes"] == 0
         assert next(r for r in j["breakdown"] if r["label"] == "pavedem_laws_runner")["exec_count"] == 0
         assert all(a == b > 0 for a, b in j["block_interactions_at_start"][:1]), j["name"]

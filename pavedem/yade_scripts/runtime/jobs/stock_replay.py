@@ -135,7 +135,7 @@ def _counts() -> dict:
         "time_s": float(O.time),
         "dt_s": float(O.dt),
         "law_functors": sorted(type(f).__name__ for e in loops for f in e.lawDispatcher.functors),
-        "n_python_engines": sum(1 for e in O.engines if is_python_engine(e)),
+        "n_python_engines": sum(1 for e in O.engines if is_python_engine(e) and not e.dead),  # live ones
     }
 
 
