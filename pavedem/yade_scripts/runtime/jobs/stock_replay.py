@@ -215,7 +215,7 @@ class Replay:
         self._scenes = None
         self._block = None
         self._kinematics0 = None
-        self._driven = []
+        self._driven = []  # ids of the non-dynamic bodies, set when the stock scene is loaded
         self._passes0 = 0
         self._own0 = {}
 
@@ -323,7 +323,7 @@ class Replay:
         now, cpu = time.perf_counter(), time.process_time()
         if self._block is None:
             self.warmup_steps = int(O.iter) - self.job_at_load["iter"]
-            if self._python_calls_at_resume is not None:  # null: none, they were off from the resume on
+            if self._python_calls_at_resume is not None:  # marked at the resume; 0 in a null run
                 self.python_calls_in_warmup = _python_calls() - self._python_calls_at_resume
             if self.sync_file is None:  # synced, the first block replaces the stock scene anyway
                 self._step_stock(self.warmup_steps)
