@@ -670,3 +670,17 @@ def test_code_in_an_engine_label_is_refused_while_the_scene_loads(cut):
     """,
     )
     assert (control / "PWNED_LABEL").exists()
+
+
+# -- (f) the checkpoint interval keeps the writes' cost bounded -------------------------------------
+def test_checkpoint_interval_is_stretched_to_keep_writes_under_five_percent():
+    from pavedem.yade_scripts.runtime.context import checkpoint_interval_after
+
+    assert checkpoint_interval_after(300.0, 2.0) == 300.0  # a small scene keeps the configured interval
+    stretched = checkpoint_interval_after(300.0, 34.0)  # the 139,044-ball beam's measured write
+    assert stretched > 300.0 and 34.0 / stretched == pytest.approx(0.05)
+    for write_s in (0.0, 1.0, 15.0, 60.0, 600.0):
+        interval = checkpoint_interval_after(300.0, write_s)
+        assert interval >= 300.0 and write_s / interval <= 0.05 + 1e-12
+    with pytest.raises(ValueError, match="write_s = -1"):
+        checkpoint_interval_after(300.0, -1.0)

@@ -10,7 +10,24 @@ import numpy as np
 from pavedem.yade_scripts.runtime import checkpoint, files
 from pavedem.yade_scripts.runtime.progress import emit
 
-__all__ = ["Context"]
+__all__ = ["Context", "checkpoint_interval_after"]
+
+# A checkpoint may take at most this share of a run's wall time (see checkpoint_interval_after).
+CHECKPOINT_SHARE_MAX = 0.05
+
+
+def checkpoint_interval_after(configured_s: float, write_s: float, share_max: float = CHECKPOINT_SHARE_MAX) -> float:
+    """Wall-clock interval (s) before the next checkpoint, given the last one took ``write_s`` (s).
+
+    ``max(configured_s, write_s / share_max)``: the configured interval, stretched so that
+    writing checkpoints costs at most ``share_max`` of the wall time. Measured 2026-12-24 on
+    the 139,044-ball dfos-4pb beam: one checkpoint (scene.yade.gz 137 MB, arrays.npz 110 MB)
+    took about 34 s, 11 % of a 300 s interval; with the 5 % cap the interval becomes 680 s.
+    Small scenes (a write under 15 s at the default 300 s) keep the configured interval.
+    """
+    if write_s < 0 or share_max <= 0:
+        raise ValueError(f"write_s = {write_s}, share_max = {share_max}: expected write_s >= 0, share_max > 0")
+    return max(float(configured_s), float(write_s) / share_max)
 
 
 class Context:
@@ -42,6 +59,7 @@ class Context:
         self.loop_counter = 0
         self.resumed = False
         self.checkpoint_interval_s = checkpoint_interval_s
+        self._interval_now_s = checkpoint_interval_s  # stretched by checkpoint_interval_after
         self._last_checkpoint_wall = time.time()
         self._serial = 0
 
@@ -111,14 +129,22 @@ class Context:
         self.resumed = True
 
     def maybe_checkpoint(self, force: bool = False) -> bool:
-        """Write a checkpoint if the wall-clock interval has passed (or ``force``)."""
+        """Write a checkpoint if the wall-clock interval has passed (or ``force``).
+
+        The interval is the configured one, stretched after each write so that checkpoints
+        cost at most 5 % of the wall time (:func:`checkpoint_interval_after`); the
+        ``checkpoint`` progress record gives the write's duration and the next interval.
+        """
         if self.checkpoint_interval_s is None and not force:
             return False
         now = time.time()
-        if not force and now - self._last_checkpoint_wall < self.checkpoint_interval_s:
+        if not force and now - self._last_checkpoint_wall < self._interval_now_s:
             return False
         self._serial += 1
         checkpoint.write_checkpoint(self.run_dir, self._serial, self.runtime_state())
         self._last_checkpoint_wall = time.time()
-        emit("checkpoint", serial=self._serial)
+        write_s = self._last_checkpoint_wall - now
+        if self.checkpoint_interval_s is not None:
+            self._interval_now_s = checkpoint_interval_after(self.checkpoint_interval_s, write_s)
+        emit("checkpoint", serial=self._serial, write_s=write_s, next_interval_s=self._interval_now_s)
         return True
