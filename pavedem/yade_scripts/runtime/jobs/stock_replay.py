@@ -9,155 +9,37 @@ import importlib
 import json
 import re
 import time
-from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
-from pavedem.yade_scripts.runtime import checkpoint, files, loop, state
+from pavedem.yade_scripts.runtime import checkpoint, files, state
 from pavedem.yade_scripts.runtime.context import Context
+from pavedem.yade_scripts.runtime.probe import (
+    PythonTimers,
+    driven_ids,
+    engine_times,
+    is_python_engine,
+    kinematics,
+    own_timers,
+    python_calls,
+    scene_counts,
+    timed_loop,
+)
 
 __all__ = [
     "run",
     "Replay",
     "BenchContext",
-    "PythonTimers",
-    "is_python_engine",
     "snapshot_key",
-    "PYTHON_PARTS",
     "SNAPSHOT_FILE",
 ]
 
-# the job's Python between steps, timed around run_steps' calls (the rest is the step loop,
-# stage set-up and what a stage does after its stepping)
-PYTHON_PARTS = ("nan_guard", "on_chunk", "stop_when", "progress_records")
 SNAPSHOT_FILE = "snapshot.json"  # beside the job's checkpoint: what made it (a hash) and its counts
 _JOB_NAME = re.compile(r"[a-z_][a-z0-9_]*")
 
 
 class _Finished(Exception):
     """The measurement is complete, or the job reached a stop stage (its loading is over)."""
-
-
-def is_python_engine(engine) -> bool:
-    """True for an engine that runs Python (a PyRunner, or anything with a ``command``)."""
-    return type(engine).__name__ in ("PyRunner", "PyEngine") or hasattr(engine, "command")
-
-
-class PythonTimers:
-    """Seconds spent in the job's chunk callbacks, its NaN guard and its progress records."""
-
-    def __init__(self):
-        self.seconds = dict.fromkeys(PYTHON_PARTS, 0.0)
-        self.calls = dict.fromkeys(PYTHON_PARTS, 0)
-
-    def reset(self) -> None:
-        self.seconds = dict.fromkeys(PYTHON_PARTS, 0.0)
-        self.calls = dict.fromkeys(PYTHON_PARTS, 0)
-
-    def wrap(self, part: str, func):
-        """``func`` timed under ``part`` (None stays None)."""
-        if func is None:
-            return None
-
-        def timed(*args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return func(*args, **kwargs)
-            finally:
-                self.seconds[part] += time.perf_counter() - t0
-                self.calls[part] += 1
-
-        return timed
-
-
-@contextmanager
-def _timed_loop(module, timers: PythonTimers):
-    """Time the job's ``run_steps`` callbacks, ``check_finite`` and progress records from outside.
-
-    The job module's own ``run_steps`` name and the loop module's ``check_finite`` and
-    ``emit`` names are replaced by timed wrappers for the duration; the files are untouched.
-    """
-    original_run_steps = getattr(module, "run_steps", None)
-    original_check, original_emit = loop.check_finite, loop.emit
-
-    def run_steps(*args, **kwargs):  # the jobs pass their callbacks by keyword
-        for part in ("on_chunk", "stop_when"):
-            kwargs[part] = timers.wrap(part, kwargs.get(part))
-        return original_run_steps(*args, **kwargs)
-
-    if original_run_steps is not None:
-        module.run_steps = run_steps
-    loop.check_finite = timers.wrap("nan_guard", original_check)
-    loop.emit = timers.wrap("progress_records", original_emit)
-    try:
-        yield
-    finally:
-        if original_run_steps is not None:
-            module.run_steps = original_run_steps
-        loop.check_finite, loop.emit = original_check, original_emit
-
-
-def _engine_times(engines) -> list:
-    return [
-        {
-            "engine": type(e).__name__,
-            "label": str(getattr(e, "label", "") or ""),
-            "exec_time_s": float(e.execTime) * 1e-9,
-            "exec_count": int(e.execCount),
-        }
-        for e in engines
-    ]
-
-
-def _own_timers() -> dict:
-    """Wall seconds the runtime's own engines have counted so far: law passes, sensor exchanges."""
-    out = {}
-    ext = state.registered().get("laws")
-    if ext is not None:
-        out["law_passes"] = float(ext.pass_wall_s)
-    sensor = state.registered().get("sensor")
-    exchange = getattr(sensor, "exchange", None)
-    if exchange is not None:
-        out["sensor_exchange"] = float(exchange.seconds_in_exchange)
-    return out
-
-
-def _counts() -> dict:
-    """Bodies, interactions, step, time and time step of the current scene; its contact laws and Python engines."""
-    from yade import O
-
-    loops = [e for e in O.engines if type(e).__name__ == "InteractionLoop"]
-    return {
-        "n_bodies": int(len(O.bodies)),
-        "n_interactions": int(O.interactions.countReal()),
-        "n_interactions_all": int(len(O.interactions)),
-        "iter": int(O.iter),
-        "time_s": float(O.time),
-        "dt_s": float(O.dt),
-        "law_functors": sorted(type(f).__name__ for e in loops for f in e.lawDispatcher.functors),
-        "n_python_engines": sum(1 for e in O.engines if is_python_engine(e) and not e.dead),  # live ones
-    }
-
-
-def _python_calls() -> int:
-    """Calls of the current scene's Python engines so far (YADE's execCount: counted while timing is on)."""
-    from yade import O
-
-    return sum(int(e.execCount) for e in O.engines if is_python_engine(e))
-
-
-def _driven_ids() -> list:
-    """Ids of the current scene's non-dynamic bodies (rollers, platens, a driven sensor surface)."""
-    from yade import O
-
-    return [b.id for b in O.bodies if b is not None and not b.dynamic]
-
-
-def _kinematics(ids) -> list:
-    """Velocities and angular velocities of the bodies ``ids`` of the current scene (what a job drives)."""
-    from yade import O
-
-    return [(tuple(O.bodies[i].state.vel), tuple(O.bodies[i].state.angVel)) for i in ids]
 
 
 class _Block(NamedTuple):
@@ -229,12 +111,12 @@ class Replay:
         from yade import O
 
         job_scene = O.thisScene
-        self.job_at_load = _counts()
-        self._driven = _driven_ids()
+        self.job_at_load = scene_counts()
+        self._driven = driven_ids()
         stock_scene = O.addScene()
         O.switchToScene(stock_scene)
         self.dropped = self._load_without_python(Path(scene_file))
-        self.stock_at_load = _counts()
+        self.stock_at_load = scene_counts()
         O.switchToScene(job_scene)
         self._scenes = (job_scene, stock_scene)
 
@@ -261,7 +143,7 @@ class Replay:
         O.save(str(self.sync_file))
         O.switchToScene(stock_scene)
         try:
-            for k, e in enumerate(_engine_times(O.engines)):
+            for k, e in enumerate(engine_times(O.engines)):
                 acc = self._stock_times.setdefault((k, e["engine"], e["label"]), [0.0, 0])
                 acc[0] += e["exec_time_s"]
                 acc[1] += e["exec_count"]
@@ -270,7 +152,7 @@ class Replay:
             O.switchToScene(job_scene)
         self.syncs += 1
 
-    def _stock_engine_times(self) -> list:
+    def _stockengine_times(self) -> list:
         """The stock engines' times summed over every stock scene of the measurement.
 
         Called in the stock scene. Engines are matched by position, type and label (every
@@ -278,7 +160,7 @@ class Replay:
         """
         from yade import O
 
-        rows = _engine_times(O.engines)
+        rows = engine_times(O.engines)
         stored = dict(self._stock_times)
         for k, row in enumerate(rows):
             seconds, count = stored.pop((k, row["engine"], row["label"]), (0.0, 0))
@@ -298,7 +180,7 @@ class Replay:
         from yade import O
 
         O.timingEnabled = True
-        self._python_calls_at_resume = _python_calls()
+        self._python_calls_at_resume = python_calls()
 
     def null_python(self) -> None:
         """The null measurement: switch off the job's Python engines (called in the job's scene).
@@ -324,7 +206,7 @@ class Replay:
         if self._block is None:
             self.warmup_steps = int(O.iter) - self.job_at_load["iter"]
             if self._python_calls_at_resume is not None:  # marked at the resume; 0 in a null run
-                self.python_calls_in_warmup = _python_calls() - self._python_calls_at_resume
+                self.python_calls_in_warmup = python_calls() - self._python_calls_at_resume
             if self.sync_file is None:  # synced, the first block replaces the stock scene anyway
                 self._step_stock(self.warmup_steps)
             O.timingEnabled = True
@@ -336,7 +218,7 @@ class Replay:
             self.timers.reset()
             ext = state.registered().get("laws")
             self._passes0 = ext.n_passes if ext is not None else 0
-            self._own0 = _own_timers()
+            self._own0 = own_timers()
             self._start_block()
             return
         if int(O.iter) - self._block.iter0 < self.block_steps:
@@ -368,7 +250,7 @@ class Replay:
         n_stock = int(O.interactions.countReal())
         O.switchToScene(job_scene)
         n = int(O.interactions.countReal())
-        self._kinematics0 = _kinematics(self._driven)
+        self._kinematics0 = kinematics(self._driven)
         self._block = _Block(int(O.iter), time.perf_counter(), time.process_time(), n, n_stock)
 
     def _step_stock(self, steps: int) -> tuple:
@@ -393,11 +275,11 @@ class Replay:
         b = self._block
         steps = int(O.iter) - b.iter0
         n_job = int(O.interactions.countReal())
-        job_end = _kinematics(self._driven)
+        job_end = kinematics(self._driven)
         stock_wall_s, stock_cpu_s, n_stock = self._step_stock(steps)
         job_scene, stock_scene = self._scenes
         O.switchToScene(stock_scene)
-        stock_now = _kinematics(self._driven)  # unsynced: the snapshot's all along; synced: the block start's
+        stock_now = kinematics(self._driven)  # unsynced: the snapshot's all along; synced: the block start's
         O.switchToScene(job_scene)
         self.rows.append(
             {
@@ -437,18 +319,18 @@ class Replay:
             "stop_reason": self.stop_reason,
             "python_s": dict(self.timers.seconds),
             "python_calls": dict(self.timers.calls),
-            "engines_job": _engine_times(O.engines),
-            "end_job": _counts(),
+            "engines_job": engine_times(O.engines),
+            "end_job": scene_counts(),
         }
         O.switchToScene(stock_scene)
-        out.update(engines_stock=self._stock_engine_times(), end_stock=_counts())
+        out.update(engines_stock=self._stockengine_times(), end_stock=scene_counts())
         O.switchToScene(job_scene)
         out["stock_synced_each_block"] = self.sync_file is not None
         out["stock_syncs"] = self.syncs
         if self.sync_file is not None:
             self.sync_file.unlink(missing_ok=True)  # the last block's scene: of no further use
         ext = state.registered().get("laws")
-        now = _own_timers()
+        now = own_timers()
         out["own_timers_s"] = {k: now[k] - self._own0.get(k, 0.0) for k in now}
         if ext is not None:
             out["laws"] = {
@@ -508,7 +390,7 @@ class BenchContext(Context):
 
         if int(O.iter) - self.loading_iter0 < self.skip_steps:
             return False
-        self.snapshot = dict(_counts(), loading_steps_before=int(O.iter) - self.loading_iter0)
+        self.snapshot = dict(scene_counts(), loading_steps_before=int(O.iter) - self.loading_iter0)
         t0 = time.perf_counter()
         Context.maybe_checkpoint(self, force=True)
         self.snapshot["checkpoint_write_s"] = time.perf_counter() - t0
@@ -587,7 +469,7 @@ def run(ctx):
     replay.mark_resume()
     replay.null_python()
     replay.load_stock(folder / checkpoint.SCENE_FILE)
-    with _timed_loop(module, replay.timers):
+    with timed_loop(module, replay.timers):
         try:
             module.run(second)
             replay.stop_reason = "the job finished"
