@@ -129,19 +129,17 @@ def resume(path, progress: bool = True, force: bool = False, threads: int | None
     from pavedem.workflows import get_workflow
 
     out = load_run(path)
-    try:
-        manifest = out.manifest()
-    except (OSError, ValueError) as exc:
-        raise InputError(str(out.manifest_path), "unreadable", f"a JSON manifest ({exc})") from None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("kind"), str):
-        raise InputError(
-            f"{out.manifest_path}: kind",
-            manifest.get("kind") if isinstance(manifest, dict) else manifest,
-            "the study or workflow that made the run",
-        )
+    manifest = out.manifest()  # exit 2 when unreadable
+    if not isinstance(manifest.get("kind"), str):
+        raise InputError(f"{out.manifest_path}: kind", manifest.get("kind"), "the study or workflow that made the run")
     if manifest.get("status") == "finished" and not force:
         summary = out.path / "summary.json"
-        done = json.loads(summary.read_text()) if summary.exists() else {}
+        try:
+            done = json.loads(summary.read_text()) if summary.exists() else {}
+        except (OSError, ValueError) as exc:
+            raise InputError(str(summary), "unreadable", f"the run's summary as JSON ({exc}); or --force") from None
+        if not isinstance(done, dict):
+            raise InputError(str(summary), type(done).__name__, "a JSON object (the run's summary); or --force")
         return dict(done, run_dir=str(out.path), already_finished=True)
     make = get_workflow(manifest["kind"])  # exit 2 naming the kinds when unknown
     inputs = out.inputs()  # exit 2 when missing or unreadable, before anything runs

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -144,7 +143,9 @@ def _fit(args) -> int:
         else Path(args.root) / "calibrate-fit" / f"{case.name}-{study}-{digest[:10]}"
     )
     if (out / "manifest.json").is_file():
-        old = json.loads((out / "manifest.json").read_text()).get("input_hash")
+        from pavedem.runs import RunDir
+
+        old = RunDir(out).manifest().get("input_hash")  # exit 2 when unreadable
         if old != digest:
             raise InputError(
                 "--out",

@@ -52,7 +52,16 @@ class RunDir:
         return self.path / MANIFEST
 
     def manifest(self) -> dict:
-        return json.loads(self.manifest_path.read_text()) if self.manifest_path.exists() else {}
+        """The manifest as a dict ({} before one is written); refused with exit 2 when unreadable."""
+        if not self.manifest_path.exists():
+            return {}
+        try:
+            doc = json.loads(self.manifest_path.read_text())
+        except (OSError, ValueError) as exc:
+            raise InputError(str(self.manifest_path), "unreadable", f"a JSON manifest ({exc})") from None
+        if not isinstance(doc, dict):
+            raise InputError(str(self.manifest_path), type(doc).__name__, "a JSON object (the run's manifest)")
+        return doc
 
     def inputs(self) -> dict:
         """The run's ``inputs.json`` (a JSON object); refused with exit 2 when missing or unreadable."""
@@ -140,8 +149,14 @@ def new_run(
         raise InputError("--out-id", run_id, "a non-empty directory name (no path separators, not . or ..)")
     run_id = run_id or f"{stamp}-{digest[:8]}"
     path = Path(root) / case_name / run_id
-    if path.exists() and not exist_ok and any(path.iterdir()):
-        raise InputError("--out-id", str(path), "a run directory that does not exist yet (or --resume-ok)")
+    for where in (path, *path.parents):  # a file where a directory of the run's path must be
+        if where.exists() and not where.is_dir():
+            field = "--out-id" if where == path else "--root"
+            raise InputError(field, str(where), "a directory (a file of that name is in the way)")
+    if path.exists() and any(path.iterdir()):
+        if not exist_ok:
+            raise InputError("--out-id", str(path), "a run directory that does not exist yet (or --resume-ok)")
+        _check_same_run(RunDir(path.resolve()), kind, inputs)
     path.mkdir(parents=True, exist_ok=True)
     run = RunDir(path.resolve())
     run.write_json("inputs.json", inputs)
@@ -158,6 +173,51 @@ def new_run(
         created_utc=datetime.now(UTC).isoformat(timespec="seconds"),
     )
     return run
+
+
+def _first_difference(a, b, where: str = "") -> str | None:
+    """The dotted path of the first place where the JSON documents ``a`` and ``b`` differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b), key=str):
+            if key not in a or key not in b:
+                return f"{where}{key}"
+            found = _first_difference(a[key], b[key], f"{where}{key}.")
+            if found is not None:
+                return found
+        return None
+    return None if a == b else where.rstrip(".") or "(the whole document)"
+
+
+def _check_same_run(run: RunDir, kind: str, inputs: dict) -> None:
+    """``--resume-ok`` reuses a run of the same study and case only (exit 2 otherwise).
+
+    The study's own options (seeds, rates, spans, runs) may differ: they add or choose steps, and a
+    step whose parameters changed is made again. Another case would remake the directory's steps
+    under the old run's name, so it is refused; ``pavedem resume DIR`` continues a run with its own
+    inputs. A case stored before a field was added is compared as it ran (``ADDED_FIELDS``).
+    """
+    from pavedem.config.case import with_former_defaults
+
+    manifest = run.manifest()
+    if not manifest and not (run.path / "inputs.json").exists():
+        raise InputError("--out-id", str(run.path), "a run directory of pavedem's (it holds no manifest.json)")
+    stored = run.inputs()
+    old_kind = manifest.get("kind", stored.get("kind"))
+    if old_kind != kind:
+        raise InputError("--out-id", str(run.path), f"a run of {kind} to reuse (it holds a run of {old_kind})")
+    old_case, new_case = stored.get("case"), inputs.get("case")
+    if isinstance(old_case, dict) and isinstance(new_case, dict):
+        old_case = with_former_defaults(old_case)
+    diff = _first_difference(
+        json.loads(json.dumps(old_case, default=str)), json.loads(json.dumps(new_case, default=str))
+    )
+    if diff is not None:
+        raise InputError(
+            "--resume-ok",
+            str(run.path),
+            f"a run made with the same case (this one's differs at case.{diff}); choose another --out-id, "
+            f"or continue that run with its own inputs: pavedem resume {run.path}",
+        )
 
 
 def open_run(path) -> RunDir:
