@@ -18,6 +18,7 @@ from pavedem.errors import EngineMissingError, SetupError
 
 __all__ = [
     "EngineInfo",
+    "require_found",
     "find_yade",
     "find_liggghts",
     "find_mpirun",
@@ -69,8 +70,18 @@ def _which(name: str) -> str | None:
     return shutil.which(name)
 
 
-def _require(info: EngineInfo) -> EngineInfo:
+def require_found(info: EngineInfo) -> EngineInfo:
+    """``info`` when its executable was found; else EngineMissingError (exit 3) saying where it was looked for."""
     if not info.found:
+        variable = f"PAVEDEM_{info.name.upper()}"
+        override = os.environ.get(variable)
+        if override:  # the user's own path, not PATH, was searched: say so
+            raise EngineMissingError(
+                info.name,
+                f"{variable} = {override!r} is not an executable file; correct or unset it "
+                f"(without it {info.name} is looked up on PATH: {INSTALL_HINT[info.name]})",
+                where=f"at {variable}",
+            )
         raise EngineMissingError(info.name, INSTALL_HINT[info.name])
     return info
 
@@ -84,7 +95,7 @@ def find_yade(required: bool = True) -> EngineInfo:
         out = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=60, env=yade_env()).stdout
         m = re.search(r"Yade version:\s*(\S+)", out)
         info.version = m.group(1) if m else out.strip().splitlines()[0] if out.strip() else None
-    return _require(info) if required else info
+    return require_found(info) if required else info
 
 
 @cache
@@ -99,7 +110,7 @@ def find_liggghts(required: bool = True) -> EngineInfo:
             )
         m = re.search(r"LIGGGHTS \(Version ([^,)]+)", proc.stdout + proc.stderr)
         info.version = m.group(1).strip() if m else None
-    return _require(info) if required else info
+    return require_found(info) if required else info
 
 
 @cache

@@ -45,9 +45,12 @@ class SetupError(PavedemError):
 class EngineMissingError(SetupError):
     """An engine executable is not on this machine (exit code 3)."""
 
-    def __init__(self, engine: str, install_hint: str):
+    def __init__(self, engine: str, install_hint: str, where: str = "on PATH"):
         self.engine = engine
-        super().__init__(f"{engine} was not found on PATH; install it with: {install_hint}")
+        if where == "on PATH":
+            super().__init__(f"{engine} was not found on PATH; install it with: {install_hint}")
+        else:  # an override variable named a missing file: ``install_hint`` says what to do
+            super().__init__(f"{engine} was not found {where}: {install_hint}")
 
 
 class RunFailedError(PavedemError):

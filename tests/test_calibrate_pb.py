@@ -113,6 +113,9 @@ def test_modulus_and_poisson_from_records_are_least_squares_slopes_in_the_window
         (["--set", "specimen.mould.height_m=0.04"], "--set"),
         (["--specimen", "yi2021-dynmod", "--set", "specimen.mould.height_m=-1"], "height_m"),
         (["--specimen", "no-such-case.toml"], "no-such-case"),
+        (["--radius-mm", "-1"], "--radius-mm = -1.0"),  # reported as -0.001 (metres) before
+        (["--specimen", "yi2021-dynmod", "--cells", "2,2,2"], "--cells"),  # silently unused before
+        (["--specimen", "yi2021-dynmod", "--radius-mm", "2"], "--radius-mm"),
     ],
 )
 def test_bad_input_exits_2_naming_the_field_and_writes_nothing(tmp_path, capsys, args, field):

@@ -68,7 +68,8 @@ def test_missing_yade_binary(tmp_path, monkeypatch):
     monkeypatch.setenv("PAVEDEM_YADE", "/nonexistent/yade")
     try:
         write_job(tmp_path, "settle", {})
-        with pytest.raises(EngineMissingError, match="apt-get install yade"):
+        # the variable the user set is named (not "PATH"), with the install hint
+        with pytest.raises(EngineMissingError, match="PAVEDEM_YADE = '/nonexistent/yade'.*apt-get install yade"):
             run_job(tmp_path)
     finally:
         engines.find_yade.cache_clear()

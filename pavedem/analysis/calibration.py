@@ -177,10 +177,14 @@ def calibrate_dfos(table: pd.DataFrame) -> DfosCalibration:
     per_test, k0, k1 = [], [], []
     for t in tests:
         shift = table[t].to_numpy(dtype=float)
-        f0 = linear_fit(strain, shift, through_origin=True)
-        f1 = linear_fit(strain, shift, through_origin=False)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused just below, by name
+            f0 = linear_fit(strain, shift, through_origin=True)
+            f1 = linear_fit(strain, shift, through_origin=False)
         if f0.slope == 0 or f1.slope == 0:
             raise InputError(f"calibration column {t}", "no shift", "a shift that changes with strain")
+        fitted = (f0.slope, f1.slope, f1.intercept, f0.r2, f1.r2)
+        if not all(np.isfinite(fitted)):  # values near the float limit overflow in the sums of the fit
+            raise InputError(f"calibration column {t}", "overflow", "strains and shifts of a size whose fit is finite")
         k0.append(1.0 / f0.slope)
         k1.append(1.0 / f1.slope)
         per_test.append(

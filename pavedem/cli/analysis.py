@@ -76,7 +76,8 @@ def _design(args) -> int:
         text = design_to_text(design)
     if args.out:
         atomic_write_text(args.out, text if text.endswith("\n") else text + "\n")
-        print(f"wrote {args.out} ({len(design.runs)} runs)")
+        # under --json stdout carries JSON or nothing: the note goes to stderr
+        print(f"wrote {args.out} ({len(design.runs)} runs)", file=sys.stderr if args.json else sys.stdout)
     else:
         print(text)
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -61,7 +62,15 @@ def _maker(args):
     if "fit_window" in kw and len(kw["fit_window"]) != 2:
         raise InputError("--fit-window", args.fit_window, "two fractions a,b of the final strain")
     if args.radius_mm is not None:
+        if not (math.isfinite(args.radius_mm) and args.radius_mm > 0):  # named as typed, in mm
+            raise InputError("--radius-mm", args.radius_mm, "a ball radius > 0 in mm")
         kw["radius_m"] = args.radius_mm / 1000
+    if args.specimen != "tiny":  # options of the tiny specimen only: silently unused before
+        given = [
+            flag for flag, value in (("--cells", args.cells), ("--radius-mm", args.radius_mm)) if value is not None
+        ]
+        if given:
+            raise InputError(given[0], getattr(args, given[0][2:].replace("-", "_")), "--specimen tiny (the FCC prism)")
     return PbCalibration(
         specimen=args.specimen, preset=args.preset, overrides=tuple(args.set), progress=not args.no_progress, **kw
     )

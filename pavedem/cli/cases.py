@@ -65,7 +65,7 @@ def add_case_arguments(p) -> None:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override one value, e.g. --set specimen.seed=3 (repeatable)",
+        help="override one value, e.g. --set seed=3 (repeatable)",
     )
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pavedem.engines import INSTALL_HINT, doctor_report, require_yade
-from pavedem.errors import EngineMissingError
 from pavedem.yade_scripts.runtime.files import json_dumps
 
 __all__ = ["register"]
@@ -31,7 +30,9 @@ def _doctor(args) -> int:
     for name in ("yade", "liggghts"):
         if not report[name]["found"]:
             if not args.json:
-                raise EngineMissingError(name, INSTALL_HINT[name])
+                from pavedem.engines import EngineInfo, require_found
+
+                require_found(EngineInfo(name, None))  # raises, naming PAVEDEM_<NAME> when that was set
             return 3
     if not report["yade"]["supported"]:
         if not args.json:

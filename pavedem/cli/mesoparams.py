@@ -168,7 +168,12 @@ def _fit_burgers(args) -> int:
     from pavedem.yade_scripts.runtime.files import atomic_write_text
 
     table, source = _dynmod_table(args.dynmod)
-    states = args.ageing.split(",") if args.ageing else list(dict.fromkeys(table["ageing"]))
+    if args.ageing is not None:
+        states = [a.strip() for a in args.ageing.split(",")]
+        if "" in states or len(set(states)) < len(states):
+            raise InputError("--ageing", args.ageing, "ageing states separated by commas, each once")
+    else:
+        states = list(dict.fromkeys(table["ageing"]))
     for a in states:
         if not (table["ageing"] == a).any():
             raise InputError("--ageing", a, f"an ageing state of {source}: " + ", ".join(sorted(set(table["ageing"]))))
@@ -179,6 +184,11 @@ def _fit_burgers(args) -> int:
     for a in states:
         rows = table[table["ageing"] == a].sort_values("frequency_hz")
         phase = rows["phase_angle_deg"] if "phase_angle_deg" in rows.columns else None
+        n_data = len(rows) + (0 if phase is None else int(phase.notna().sum()))
+        if n_data < 4:  # four Burgers parameters: fewer data leave the fit undetermined
+            raise InputError(
+                "--dynmod", source, f"at least 4 values (|E*| and phase angles) for ageing {a} (it has {n_data})"
+            )
         fits[a] = {
             "frequencies_hz": rows["frequency_hz"].tolist(),
             "lab_modulus_pa": rows["dynamic_modulus_pa"].tolist(),

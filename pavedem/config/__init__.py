@@ -21,6 +21,10 @@ def load_case(name_or_path, preset: str | None = None, overrides=None):
     data, source = case_data(name_or_path, preset, overrides)
     case = validate_model(Case, data, source)
     check_test_section(case, whole_case=False)
+    if case.specimen.method == "ball_array":  # the aggregate meshes are read (and checked) now, not mid-run
+        from pavedem.config.meshes import resolve_templates
+
+        resolve_templates(case.specimen.aggregates.templates)
     return case
 
 

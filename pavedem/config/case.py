@@ -47,10 +47,16 @@ class Case(StrictModel):
             return self
         m = self.specimen.mould
         height = m.height_m
+        if 2 * s.half_height_m >= height:  # no core height can hold it: the section is the problem
+            size = "diameter_m" if s.section == "circular" else "height_m"
+            raise ValueError(
+                f"sensor.{size} = {2 * s.half_height_m}: expected a sensor thinner than the specimen "
+                f"(specimen.mould.height_m = {height} m)"
+            )
         if not (s.half_height_m < s.core_height_m < height - s.half_height_m):
             raise ValueError(
                 f"sensor.core_height_m = {s.core_height_m}: expected a sensor inside the specimen, "
-                f"{s.half_height_m} m < core height < {height - s.half_height_m} m"
+                f"{s.half_height_m:.6g} m < core height < {height - s.half_height_m:.6g} m"
             )
         across = m.width_m if m.shape == "prism" else 2 * m.radius_m
         if 2 * s.half_width_m >= across:

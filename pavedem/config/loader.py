@@ -64,9 +64,9 @@ def _builtin_raw(name: str) -> dict:
 
 
 def parse_override(text: str) -> tuple:
-    """``"specimen.seed=3"`` -> (["specimen", "seed"], 3); the value is read as TOML (or a string)."""
+    """``"specimen.mould.height_m=0.05"`` -> (["specimen", "mould", "height_m"], 0.05); the value is read as TOML (or a string)."""
     if "=" not in text:
-        raise InputError("--set", text, "KEY.PATH=VALUE, e.g. specimen.voids.air_void_fraction=0.04")
+        raise InputError("--set", text, "KEY.PATH=VALUE, e.g. seed=3 or specimen.matrix.ball_radius_m=0.0025")
     key, raw = text.split("=", 1)
     try:
         value = tomllib.loads(f"v = {raw.strip()}")["v"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from pavedem.errors import InputError
@@ -70,18 +72,34 @@ def _expected(err: dict) -> str:
     return msg
 
 
+# A union's members appear in pydantic's error locations by their schema names ("constrained-float",
+# "StrengthSpec", "function-after[...]"): not fields of the case, so they are left out of the field
+# path, and the members' messages for one field are joined by "or" into one line.
+_UNION_MEMBER = re.compile(
+    r"^(?:[A-Z][A-Za-z0-9]*|constrained-[a-z]+|float|int|str|bool|none|"
+    r"(?:function-(?:after|before|wrap|plain)|list|dict|tuple|set|literal|nullable|tagged-union|"
+    r"json-or-python|lax-or-strict|is-instance|chain)\[.*)$"
+)
+
+
+def _field_path(loc) -> str:
+    return ".".join(str(p) for p in loc if not (isinstance(p, str) and _UNION_MEMBER.match(p))) or "(top level)"
+
+
 def validate_model(model: type, data: dict, source: str = "case"):
     """``model.model_validate(data)``, raising :class:`CaseInputError` on bad input."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:
-        problems = []
+        merged: dict = {}  # field -> (value, [expected, ...]) in pydantic's order
         for err in exc.errors():
-            field = ".".join(str(p) for p in err["loc"]) or "(top level)"
             value = err.get("input")
             if isinstance(value, dict):
                 value = "{...}"
-            problems.append((field, value, _expected(err)))
+            entry = merged.setdefault(_field_path(err["loc"]), (value, []))
+            if _expected(err) not in entry[1]:
+                entry[1].append(_expected(err))
+        problems = [(field, value, ", or ".join(exp)) for field, (value, exp) in merged.items()]
         raise CaseInputError(problems, source) from None
 
 

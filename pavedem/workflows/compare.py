@@ -278,6 +278,10 @@ def run_comparisons(
         )
         for s in names
     ]  # validates every name before any run
+    from pavedem.cli.paths import check_output_path
+
+    for name in names:  # each scene writes into OUT/SCENE: a file there is refused before any run
+        check_output_path(Path(out_dir) / name, "--out", "dir")
     from pavedem.engines import find_liggghts, require_yade
 
     require_yade(), find_liggghts()  # both engines present before any run starts

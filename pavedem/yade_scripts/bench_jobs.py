@@ -224,6 +224,9 @@ def _yi_jobs(root: Path, quick: bool, timeout_s: float, sizes: dict) -> list:
     ]
 
 
+STUDIES = ("dfos-4pb", "cai2013-csr", "yi2021-dynmod")  # the studies the benchmark times, in its order
+
+
 def bench_jobs(
     root,
     quick: bool = False,
@@ -329,23 +332,36 @@ def run_bench(
     ``PAVEDEM_BENCH_JOBS_RUN_DIR``): a directory of an earlier run re-times the same snapshots
     (the jobs are not re-run up to their loading when their parameters are unchanged).
     """
+    from pavedem.config.loader import PRESETS
+    from pavedem.errors import InputError
     from pavedem.yade_scripts import run_yade_job
     from pavedem.yade_scripts.reader import read_json
     from pavedem.yade_scripts.runner import yade_threads
 
+    # every setting is checked before anything is made (the temporary directory included)
+    preset_field = "cai_preset" if cai_preset else "PAVEDEM_BENCH_JOBS_CAI_PRESET"
     cai_preset = cai_preset or os.environ.get("PAVEDEM_BENCH_JOBS_CAI_PRESET") or "paper"
+    if cai_preset not in PRESETS:
+        raise InputError(preset_field, cai_preset, f"one of {', '.join(PRESETS)}")
     if only is None and os.environ.get("PAVEDEM_BENCH_JOBS_ONLY"):
         only = [s.strip() for s in os.environ["PAVEDEM_BENCH_JOBS_ONLY"].split(",") if s.strip()]
+    unknown = sorted(set(only or ()) - set(STUDIES))
+    if unknown:
+        raise InputError("PAVEDEM_BENCH_JOBS_ONLY", ",".join(unknown), f"study names among {', '.join(STUDIES)}")
     if skip_steps is None:
-        skip_steps = int(os.environ.get("PAVEDEM_BENCH_JOBS_SKIP_STEPS") or 0)
-    run_dir = run_dir or os.environ.get("PAVEDEM_BENCH_JOBS_RUN_DIR") or None
-    root = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="pavedem-bench-jobs-"))
-    timeout_s = 1800.0 if quick else 6 * 3600.0
-    # the settings are checked before any specimen is built
+        text = os.environ.get("PAVEDEM_BENCH_JOBS_SKIP_STEPS") or "0"
+        if not text.strip().isdigit():
+            raise InputError("PAVEDEM_BENCH_JOBS_SKIP_STEPS", text, "a whole number of loading steps >= 0")
+        skip_steps = int(text)
+    elif int(skip_steps) < 0:
+        raise InputError("skip_steps", skip_steps, "a whole number of loading steps >= 0")
     blocks = _blocks_override(os.environ.get("PAVEDEM_BENCH_JOBS_BLOCKS"))
     sync = _flag("PAVEDEM_BENCH_JOBS_SYNC", os.environ.get("PAVEDEM_BENCH_JOBS_SYNC"))
     null = _flag("PAVEDEM_BENCH_JOBS_NULL", os.environ.get("PAVEDEM_BENCH_JOBS_NULL"))
     cai_rates_1_s = _rates_override(os.environ.get("PAVEDEM_BENCH_JOBS_CAI_RATES"), quick)
+    run_dir = run_dir or os.environ.get("PAVEDEM_BENCH_JOBS_RUN_DIR") or None
+    root = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="pavedem-bench-jobs-"))
+    timeout_s = 1800.0 if quick else 6 * 3600.0
     jobs = bench_jobs(
         root, quick=quick, cai_preset=cai_preset, only=only, timeout_s=timeout_s, cai_rates_1_s=cai_rates_1_s
     )
