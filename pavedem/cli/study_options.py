@@ -122,7 +122,11 @@ def add_run_arguments(p) -> None:
     )
     p.add_argument("--root", default="runs", help="parent of the run directories (default runs/)")
     p.add_argument("--out-id", default=None, help="run directory name under ROOT/CASE (default timestamp-hash)")
-    p.add_argument("--resume-ok", action="store_true", help="reuse an existing run directory (finished steps skipped)")
+    p.add_argument(
+        "--resume-ok",
+        action="store_true",
+        help="reuse an existing run directory of the same study and case (finished steps skipped)",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     from pavedem.cli.options import add_threads_argument

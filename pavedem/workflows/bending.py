@@ -89,6 +89,11 @@ class BendingTest(StrictModel):
             raise ValueError(
                 f"loading_span_m = {self.loading_span_m}: expected less than support_span_m = {self.support_span_m}"
             )
+        if self.loading_span_m <= self.roller_diameter_m:  # the two loading rollers would overlap
+            raise ValueError(
+                f"loading_span_m = {self.loading_span_m}: expected more than roller_diameter_m = "
+                f"{self.roller_diameter_m} (loading rollers apart)"
+            )
         return self
 
     @property
