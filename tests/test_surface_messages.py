@@ -150,3 +150,12 @@ def test_a_missing_engine_override_names_the_variable(monkeypatch):
         assert code == 3 and json.loads(out)["yade"]["found"] is False
     finally:
         engines.find_yade.cache_clear()
+
+
+def test_loading_rollers_closer_than_their_diameter_are_refused(tmp_path):
+    root = tmp_path / "runs"
+    for mm in ("1e-300", "20"):  # 1e-300 made a "span-0mm" run; at 20 mm the 20 mm rollers touch
+        _refused(
+            ["reproduce", "dfos-4pb", "--roller-spacing", mm, "--root", root, "--no-progress"], "roller_diameter_m"
+        )
+    assert not root.exists()
