@@ -67,7 +67,7 @@ def make(study, case, args):
     from pavedem.cli.options import apply_case_threads, threads_in_force
     from pavedem.cli.paths import check_output_path
     from pavedem.engines import require_yade
-    from pavedem.runs import new_run
+    from pavedem.runs import new_run, run_path
 
     with threads_in_force(args):  # --threads / threads=N (exit 2 on a bad value), else the case's [run]
         check_output_path(args.root, "--root", "dir")
@@ -75,6 +75,7 @@ def make(study, case, args):
         maker = study.maker_class().from_args(case, args)
         maker.validate()
         inputs = {"kind": study.name, "case": case.model_dump(mode="json"), **maker.inputs()}
+        run_path(study.name, case.name, inputs, root=args.root, run_id=args.out_id, exist_ok=args.resume_ok)
         require_yade()
         out = new_run(
             study.name, case.name, inputs, case.seed, root=args.root, run_id=args.out_id, exist_ok=args.resume_ok

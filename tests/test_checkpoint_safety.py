@@ -682,5 +682,4 @@ def test_checkpoint_interval_is_stretched_to_keep_writes_under_five_percent():
     for write_s in (0.0, 1.0, 15.0, 60.0, 600.0):
         interval = checkpoint_interval_after(300.0, write_s)
         assert interval >= 300.0 and write_s / interval <= 0.05 + 1e-12
-    with pytest.raises(ValueError, match="write_s = -1"):
-        checkpoint_interval_after(300.0, -1.0)
+    assert checkpoint_interval_after(300.0, -1.0) == 300.0  # a clock step never stops a run

@@ -153,7 +153,7 @@ def test_json_writer_turns_numpy_and_non_finite_values_into_strict_json(tmp_path
 # -- bad input: exit 2 naming the field, nothing written ----------------------------------------
 
 BAD_INPUT = [
-    (["validate", "cai2013-csr", "--set", "specimen.seed=-1"], "seed"),
+    (["validate", "cai2013-csr", "--set", "seed=-1"], "seed = -1"),
     (["validate", "dfos-4pb", "--set", "specimen.mould.length_m=-0.4"], "length_m"),
     (["validate", "no-such-case"], "CASE"),
     (["validate", "missing.toml"], "CASE"),

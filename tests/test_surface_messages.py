@@ -159,3 +159,33 @@ def test_loading_rollers_closer_than_their_diameter_are_refused(tmp_path):
             ["reproduce", "dfos-4pb", "--roller-spacing", mm, "--root", root, "--no-progress"], "roller_diameter_m"
         )
     assert not root.exists()
+
+
+def test_workers_beside_a_cluster_are_refused_by_batch_and_calibrate_fit(tmp_path):
+    plan = tmp_path / "plan.toml"
+    plan.write_text(
+        '[batch]\nname = "t"\nrun_one = "pavedem.batch.demo:run_case"\n[base]\na = 1.0\nb = 0.0\n'
+        '[design]\nkind = "full"\nfactors = { a = [1.0, 2.0] }\n'
+    )
+    _refused(["batch", plan, "--workers", "2", "--local-cluster", "2", "--out", tmp_path / "b"], "--workers")
+    target = tmp_path / "t.csv"
+    target.write_text("rate_1_s,peak_stress_pa\n0.005,6.74e6\n")
+    fit = [
+        "calibrate",
+        "fit",
+        "cai2013-csr",
+        "--target",
+        target,
+        "--params",
+        "contacts.strength_rate.exponent=0.25:0.4",
+    ]
+    _refused([*fit, "--workers", "2", "--local-cluster", "2", "--out", tmp_path / "f"], "--workers", "--local-cluster")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.toml", "t.csv"]
+    code, out, _ = run_cli(["batch", plan, "--dry-run"])  # the default (1 local process) still runs
+    assert code == 0 and "2 runs" in out
+
+
+def test_a_mistyped_capitalised_key_is_named():
+    # the union filter must not take the user's own key for a schema name ("(top level) = 3" before the fix)
+    _refused(["validate", "dfos-4pb", "--set", "Seed=3"], "Seed = 3", "no such key")
+    _refused(["validate", "dfos-4pb", "--set", "specimen.Mould=1"], "specimen.Mould = 1")

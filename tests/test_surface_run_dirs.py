@@ -46,7 +46,7 @@ def test_resume_ok_refuses_a_run_of_another_case_and_leaves_it_as_it_was(tmp_pat
     first = new_run("dfos-4pb", "dfos-4pb", _dfos_inputs(), 1, root=tmp_path, run_id="r")
     first.update(status="finished")
     before = {p.name: p.read_text() for p in first.path.iterdir()}
-    with pytest.raises(InputError, match=r"case\.test\.speed_m_s") as info:
+    with pytest.raises(InputError, match=r"case\.test\.speed_m_s was 0\.1, now 0\.05") as info:
         new_run(
             "dfos-4pb", "dfos-4pb", _dfos_inputs("test.speed_m_s=0.05"), 1, root=tmp_path, run_id="r", exist_ok=True
         )
@@ -54,6 +54,10 @@ def test_resume_ok_refuses_a_run_of_another_case_and_leaves_it_as_it_was(tmp_pat
     with pytest.raises(InputError, match="a run of cai2013-csr"):
         new_run("cai2013-csr", "dfos-4pb", _dfos_inputs(), 1, root=tmp_path, run_id="r", exist_ok=True)
     assert {p.name: p.read_text() for p in first.path.iterdir()} == before
+    # a new description alone is the same physics
+    described = _dfos_inputs()
+    described["case"]["description"] = "the same beam, described anew"
+    new_run("dfos-4pb", "dfos-4pb", described, 1, root=tmp_path, run_id="r", exist_ok=True)
     # the same case with more seeds is the documented use: the run grows, its inputs say so
     again = new_run("dfos-4pb", "dfos-4pb", {**_dfos_inputs(), "seeds": 3}, 1, root=tmp_path, run_id="r", exist_ok=True)
     assert json.loads((again.path / "inputs.json").read_text())["seeds"] == 3

@@ -244,6 +244,7 @@ def shift_to_strain(
     coefficient_ue_per_ghz: float,
     correction_factor: float | None = None,
     columns: list[str] | None = None,
+    names: dict | None = None,
 ) -> pd.DataFrame:
     """Convert OFDR frequency-shift columns (GHz) to strain and optionally correct it.
 
@@ -263,19 +264,35 @@ def shift_to_strain(
     columns : list of str, optional
         Shift columns; default: every column whose name ends in ``_ghz``, or else every
         column but the first (taken as the position).
+    names : dict, optional
+        How the messages name the arguments (e.g. the command-line flags): keys
+        ``coefficient_ue_per_ghz``, ``correction_factor``, ``columns``.
     """
+    field = {
+        "coefficient_ue_per_ghz": "coefficient_ue_per_ghz",
+        "correction_factor": "correction_factor",
+        "columns": "shift columns",
+        **(names or {}),
+    }
     if not np.isfinite(coefficient_ue_per_ghz) or coefficient_ue_per_ghz == 0:
-        raise InputError("coefficient_ue_per_ghz", coefficient_ue_per_ghz, "a finite non-zero number")
+        raise InputError(field["coefficient_ue_per_ghz"], coefficient_ue_per_ghz, "a finite non-zero number")
     if correction_factor is not None and not (np.isfinite(correction_factor) and correction_factor > 0):
-        raise InputError("correction_factor", correction_factor, "a finite number > 0")
-    names = [str(c) for c in df.columns]
+        raise InputError(field["correction_factor"], correction_factor, "a finite number > 0")
+    table_columns = [str(c) for c in df.columns]
     if columns is None:
-        columns = [c for c in names[1:] if c.lower().endswith("_ghz")] or names[1:]
-    missing = [c for c in columns if c not in names]
+        columns = [c for c in table_columns[1:] if c.lower().endswith("_ghz")] or table_columns[1:]
+    twice = sorted({c for c in columns if columns.count(c) > 1})
+    if twice:
+        raise InputError(field["columns"], twice[0], "each shift column once")
+    missing = [c for c in columns if c not in table_columns]
     if missing or not columns:
-        raise InputError("shift columns", missing or columns, f"columns of the table: {', '.join(names)}")
-    if names[0] in columns:
-        raise InputError("shift columns", names[0], f"shift columns, not the position column (the first): {names[1:]}")
+        raise InputError(field["columns"], missing or columns, f"columns of the table: {', '.join(table_columns)}")
+    if table_columns[0] in columns:
+        raise InputError(
+            field["columns"],
+            table_columns[0],
+            f"shift columns, not the position column (the first): {table_columns[1:]}",
+        )
     num = _read_numeric(df[columns], "shift")
     bad = ~np.isfinite(num.to_numpy(dtype=float))  # empty cells and infinities (text is refused above)
     if bad.any():
@@ -287,7 +304,7 @@ def shift_to_strain(
     for c in columns:
         base = c[:-4] if c.lower().endswith("_ghz") else c
         for new in (f"{base}_ue", f"{base}_corrected_ue"):
-            if new in names:
+            if new in table_columns:
                 raise InputError("shift column", c, f"a table without a column {new} already")
         out[f"{base}_ue"] = coefficient_ue_per_ghz * num[c]
         if correction_factor is not None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from pavedem.cli.options import add_job_queue_arguments, add_threads_argument, cluster_from_args
+from pavedem.cli.options import add_job_queue_arguments, add_threads_argument, cluster_from_args, local_workers
 from pavedem.cli.paths import check_output_path
 from pavedem.cli.study_options import check_scheduler
 from pavedem.errors import InputError
@@ -17,13 +17,14 @@ def _batch(args) -> int:
     from pavedem.batch.plan import load_plan
 
     # the counts are checked before anything is printed, a dry run or not
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         raise InputError("--workers", args.workers, "an integer >= 1")
     if args.local_cluster is not None and args.local_cluster < 1:
         raise InputError("--local-cluster", args.local_cluster, "an integer >= 1")
     check_scheduler(args.scheduler)
     plan = load_plan(args.plan)
     cluster = cluster_from_args(args, plan.cluster)
+    args.workers = local_workers(args, 1, cluster=cluster)  # not beside a cluster (a plan's [cluster] too)
     if cluster is not None and (args.scheduler or args.local_cluster):
         raise InputError(
             "--cluster", cluster.kind, "one of --cluster (or the plan's [cluster]), --scheduler and --local-cluster"
@@ -75,7 +76,7 @@ def _batch(args) -> int:
 def register(sub) -> None:
     p = sub.add_parser("batch", help="run a batch plan (base case x design x seeds) locally or on Dask")
     p.add_argument("plan", help="plan TOML: [batch] name, run_one, out_dir, seeds; [base]; [design]")
-    p.add_argument("--workers", type=int, default=1, help="local worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default 1)")
     p.add_argument("--scheduler", help="address of an existing Dask scheduler, e.g. tcp://HOST:8786")
     p.add_argument(
         "--local-cluster", type=int, metavar="N", help="start a Dask LocalCluster of N worker processes on 127.0.0.1"

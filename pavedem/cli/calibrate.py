@@ -6,7 +6,7 @@ import math
 import sys
 from pathlib import Path
 
-from pavedem.cli.options import add_threads_argument
+from pavedem.cli.options import add_threads_argument, local_workers
 from pavedem.cli.paths import check_output_path
 from pavedem.errors import InputError
 
@@ -130,7 +130,7 @@ def _fit(args) -> int:
         objective=args.objective,
         budget=args.budget,
         seeds=args.seeds,
-        workers=args.workers,
+        workers=local_workers(args, 2),  # refused beside --scheduler / --local-cluster
         scheduler=args.scheduler,
         local_cluster=args.local_cluster,
         screen=args.screen,
@@ -143,7 +143,6 @@ def _fit(args) -> int:
     fit.validate()  # exit 2 before anything is written
     check_output_path(args.out, "--out", "dir")
     check_output_path(args.root, "--root", "dir")
-    require_yade()  # exit 3 before anything is written
     inputs = fit.inputs()
     digest = input_hash(inputs)
     out = (
@@ -164,6 +163,7 @@ def _fit(args) -> int:
             )
     elif out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError("--out", str(out), "a directory that does not exist yet, is empty, or holds this calibration")
+    require_yade()  # exit 3 before anything is written (after the inputs, which need no engine)
     run = new_run(fit.name, "", inputs, case.seed, root=out.parent, run_id=out.name, exist_ok=True)
     print(f"calibration directory: {run.path}", file=sys.stderr if args.json else sys.stdout)
     summary = fit.make(run)
@@ -314,7 +314,7 @@ def register(sub) -> None:
         action="store_true",
         help="rank the parameters by Morris elementary effects (SALib) instead of fitting",
     )
-    f.add_argument("--workers", type=int, default=2, help="evaluations side by side in local processes (default 2)")
+    f.add_argument("--workers", type=int, default=None, help="evaluations side by side in local processes (default 2)")
     f.add_argument("--local-cluster", type=int, default=None, metavar="N", help="a Dask LocalCluster of N workers")
     f.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="an existing Dask scheduler")
     f.add_argument(

@@ -65,29 +65,22 @@ def _calibrate(args) -> int:
 
 
 def _correct(args) -> int:
-    import math
-
     from pavedem.analysis.atomic import atomic_writer
     from pavedem.analysis.calibration import shift_to_strain
     from pavedem.analysis.tables import read_csv_table
 
     src = Path(args.file)
-    # the flags as typed (shift_to_strain checks the same values under its own argument names)
-    if not math.isfinite(args.coefficient_ue_per_ghz) or args.coefficient_ue_per_ghz == 0:
-        raise InputError("--coefficient-ue-per-ghz", args.coefficient_ue_per_ghz, "a finite non-zero number")
-    factor = args.correction_factor
-    if factor is not None and not (math.isfinite(factor) and factor > 0):
-        raise InputError("--correction-factor", factor, "a finite number > 0")
     columns = [c.strip() for c in args.columns.split(",")] if args.columns is not None else None
-    if columns is not None:
-        twice = sorted({c for c in columns if columns.count(c) > 1})
-        if twice or "" in columns:
-            raise InputError("--columns", args.columns, "shift column names, each once, separated by commas")
+    if columns is not None and "" in columns:
+        raise InputError("--columns", args.columns, "shift column names separated by commas")
     out = check_output_path(args.out, "--out", "file")
     if out.resolve() == src.resolve():
         raise InputError("--out", str(out), "a file other than the input")
     df = read_csv_table(src, "FILE", "a CSV of OFDR frequency shifts (GHz)")
-    result = shift_to_strain(df, args.coefficient_ue_per_ghz, args.correction_factor, columns)
+    flags = {"coefficient_ue_per_ghz": "--coefficient-ue-per-ghz", "correction_factor": "--correction-factor"}
+    result = shift_to_strain(
+        df, args.coefficient_ue_per_ghz, args.correction_factor, columns, names={**flags, "columns": "--columns"}
+    )
     with atomic_writer(out) as tmp:
         result.to_csv(tmp, index=False)
     added = [c for c in result.columns if c not in df.columns]

@@ -70,3 +70,16 @@ def cluster_from_args(args, plan_cluster=None):
     from pavedem.batch.cluster import merge_cluster
 
     return merge_cluster(plan_cluster, getattr(args, "cluster", None), getattr(args, "cluster_opt", None))
+
+
+def local_workers(args, default: int, cluster=None) -> int:
+    """``--workers`` (``default`` when not given); refused (exit 2) beside ``--scheduler``,
+    ``--local-cluster`` or a cluster, whose own workers run the work (it was silently unused)."""
+    from pavedem.errors import InputError
+
+    elsewhere = [f for f, v in (("--scheduler", getattr(args, "scheduler", None)),) if v]
+    elsewhere += ["--local-cluster"] if getattr(args, "local_cluster", None) else []
+    elsewhere += ["--cluster"] if (cluster is not None or getattr(args, "cluster", None)) else []
+    if args.workers is not None and elsewhere:
+        raise InputError("--workers", args.workers, f"no --workers with {elsewhere[0]} (its workers run the work)")
+    return default if args.workers is None else args.workers

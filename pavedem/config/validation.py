@@ -69,21 +69,40 @@ def _expected(err: dict) -> str:
     for prefix in ("Value error, ", "Input should be "):
         if msg.startswith(prefix):
             msg = msg[len(prefix) :]
+    table = _INSTANCE_OF.match(msg)
+    if table:  # a union's table member: say what it is, not how pydantic names it
+        return f"a table ({table.group(1)})"
     return msg
 
 
 # A union's members appear in pydantic's error locations by their schema names ("constrained-float",
-# "StrengthSpec", "function-after[...]"): not fields of the case, so they are left out of the field
-# path, and the members' messages for one field are joined by "or" into one line.
+# "StrengthSpec", "function-after[...]"). The location is followed through the input: an element
+# that is a key (or index) of the input there is the user's and is kept; one that is not, and has
+# the form of a schema name, is left out, and the members' messages for one field are joined by
+# "or" into one line.
 _UNION_MEMBER = re.compile(
     r"^(?:[A-Z][A-Za-z0-9]*|constrained-[a-z]+|float|int|str|bool|none|"
     r"(?:function-(?:after|before|wrap|plain)|list|dict|tuple|set|literal|nullable|tagged-union|"
     r"json-or-python|lax-or-strict|is-instance|chain)\[.*)$"
 )
+_INSTANCE_OF = re.compile(r"^a valid dictionary or instance of ([A-Za-z0-9_]+)$")
 
 
-def _field_path(loc) -> str:
-    return ".".join(str(p) for p in loc if not (isinstance(p, str) and _UNION_MEMBER.match(p))) or "(top level)"
+def _field_path(loc, data, kind: str) -> str:
+    parts, node = [], data
+    for i, p in enumerate(loc):
+        if isinstance(node, dict) and p in node:
+            node = node[p]
+        elif isinstance(node, list) and isinstance(p, int) and 0 <= p < len(node):
+            node = node[p]
+        elif i == len(loc) - 1 and kind in ("extra_forbidden", "missing"):
+            node = None  # the user's unknown key, or the missing one
+        elif isinstance(p, str) and _UNION_MEMBER.match(p):
+            continue  # a union member's schema name, not a field
+        else:
+            node = None  # past a value a validator reshaped: the rest is kept as it is
+        parts.append(str(p))
+    return ".".join(parts) or "(top level)"
 
 
 def validate_model(model: type, data: dict, source: str = "case"):
@@ -96,9 +115,10 @@ def validate_model(model: type, data: dict, source: str = "case"):
             value = err.get("input")
             if isinstance(value, dict):
                 value = "{...}"
-            entry = merged.setdefault(_field_path(err["loc"]), (value, []))
-            if _expected(err) not in entry[1]:
-                entry[1].append(_expected(err))
+            expected = _expected(err)
+            entry = merged.setdefault(_field_path(err["loc"], data, err.get("type", "")), (value, []))
+            if expected not in entry[1]:
+                entry[1].append(expected)
         problems = [(field, value, ", or ".join(exp)) for field, (value, exp) in merged.items()]
         raise CaseInputError(problems, source) from None
 

@@ -18,7 +18,7 @@ from pavedem.errors import InputError, PavedemError
 from pavedem.yade_scripts.runner import yade_threads
 from pavedem.yade_scripts.runtime.files import atomic_write_text, write_json
 
-__all__ = ["RunDir", "new_run", "open_run", "input_hash", "MANIFEST"]
+__all__ = ["RunDir", "new_run", "run_path", "open_run", "input_hash", "MANIFEST"]
 
 MANIFEST = "manifest.json"
 
@@ -136,19 +136,19 @@ class RunDir:
         )
 
 
-def new_run(
-    kind: str, case_name: str, inputs: dict, seed: int, root="runs", run_id: str | None = None, exist_ok: bool = False
-) -> RunDir:
-    """Create ``root/<case_name>/<run_id>/`` with ``inputs.json`` and a manifest.
+def run_path(
+    kind: str, case_name: str, inputs: dict, root="runs", run_id: str | None = None, exist_ok: bool = False
+) -> Path:
+    """The directory :func:`new_run` would make, checked (exit 2) without writing anything.
 
-    ``run_id`` defaults to a UTC timestamp plus the first 8 characters of the input hash.
+    Refused: a malformed ``run_id``, a file where the directory or a parent of it should be, an
+    existing non-empty directory without ``exist_ok``, and with it one that is not a run of the
+    same study and case (:func:`_check_same_run`).
     """
-    digest = input_hash(inputs)
-    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     if run_id is not None and (not run_id.strip() or run_id in (".", "..") or "/" in run_id or "\\" in run_id):
         raise InputError("--out-id", run_id, "a non-empty directory name (no path separators, not . or ..)")
-    run_id = run_id or f"{stamp}-{digest[:8]}"
-    path = Path(root) / case_name / run_id
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    path = Path(root) / case_name / (run_id or f"{stamp}-{input_hash(inputs)[:8]}")
     for where in (path, *path.parents):  # a file where a directory of the run's path must be
         if where.exists() and not where.is_dir():
             field = "--out-id" if where == path else "--root"
@@ -157,16 +157,27 @@ def new_run(
         if not exist_ok:
             raise InputError("--out-id", str(path), "a run directory that does not exist yet (or --resume-ok)")
         _check_same_run(RunDir(path.resolve()), kind, inputs)
+    return path
+
+
+def new_run(
+    kind: str, case_name: str, inputs: dict, seed: int, root="runs", run_id: str | None = None, exist_ok: bool = False
+) -> RunDir:
+    """Create ``root/<case_name>/<run_id>/`` with ``inputs.json`` and a manifest (checked by :func:`run_path`).
+
+    ``run_id`` defaults to a UTC timestamp plus the first 8 characters of the input hash.
+    """
+    path = run_path(kind, case_name, inputs, root=root, run_id=run_id, exist_ok=exist_ok)
     path.mkdir(parents=True, exist_ok=True)
     run = RunDir(path.resolve())
     run.write_json("inputs.json", inputs)
     run.update(
         kind=kind,
         case=case_name,
-        run_id=run_id,
+        run_id=path.name,
         status="created",
         seed=int(seed),
-        input_hash=digest,
+        input_hash=input_hash(inputs),
         versions=_versions(),
         command=" ".join(sys.argv),
         yade_threads=yade_threads(),
@@ -175,26 +186,31 @@ def new_run(
     return run
 
 
-def _first_difference(a, b, where: str = "") -> str | None:
-    """The dotted path of the first place where the JSON documents ``a`` and ``b`` differ, or None."""
+_MISSING_VALUE = "(absent)"
+
+
+def _first_difference(a, b, where: str = ""):
+    """``(dotted path, value in a, value in b)`` of the first place where JSON documents ``a`` and ``b``
+    differ, or None."""
     if isinstance(a, dict) and isinstance(b, dict):
         for key in sorted(set(a) | set(b), key=str):
             if key not in a or key not in b:
-                return f"{where}{key}"
+                return f"{where}{key}", a.get(key, _MISSING_VALUE), b.get(key, _MISSING_VALUE)
             found = _first_difference(a[key], b[key], f"{where}{key}.")
             if found is not None:
                 return found
         return None
-    return None if a == b else where.rstrip(".") or "(the whole document)"
+    return None if a == b else (where.rstrip(".") or "(the whole case)", a, b)
 
 
 def _check_same_run(run: RunDir, kind: str, inputs: dict) -> None:
     """``--resume-ok`` reuses a run of the same study and case only (exit 2 otherwise).
 
     The study's own options (seeds, rates, spans, runs) may differ: they add or choose steps, and a
-    step whose parameters changed is made again. Another case would remake the directory's steps
-    under the old run's name, so it is refused; ``pavedem resume DIR`` continues a run with its own
-    inputs. A case stored before a field was added is compared as it ran (``ADDED_FIELDS``).
+    step whose parameters changed is made again. Another case (its description aside) would remake
+    the directory's steps under the old run's name, so it is refused; ``pavedem resume DIR``
+    continues a run with its own inputs. A case stored before a field was added is compared as it
+    ran (``ADDED_FIELDS``).
     """
     from pavedem.config.case import with_former_defaults
 
@@ -205,18 +221,22 @@ def _check_same_run(run: RunDir, kind: str, inputs: dict) -> None:
     old_kind = manifest.get("kind", stored.get("kind"))
     if old_kind != kind:
         raise InputError("--out-id", str(run.path), f"a run of {kind} to reuse (it holds a run of {old_kind})")
-    old_case, new_case = stored.get("case"), inputs.get("case")
-    if isinstance(old_case, dict) and isinstance(new_case, dict):
-        old_case = with_former_defaults(old_case)
-    diff = _first_difference(
-        json.loads(json.dumps(old_case, default=str)), json.loads(json.dumps(new_case, default=str))
-    )
+
+    def comparable(case):
+        case = json.loads(json.dumps(case, default=str))
+        return {k: v for k, v in case.items() if k != "description"} if isinstance(case, dict) else case
+
+    old_case = stored.get("case", _MISSING_VALUE)
+    old_case = with_former_defaults(old_case) if isinstance(old_case, dict) else old_case
+    diff = _first_difference(comparable(old_case), comparable(inputs.get("case", _MISSING_VALUE)))
     if diff is not None:
+        where, was, now = diff
         raise InputError(
             "--resume-ok",
             str(run.path),
-            f"a run made with the same case (this one's differs at case.{diff}); choose another --out-id, "
-            f"or continue that run with its own inputs: pavedem resume {run.path}",
+            f"a run made with the same case (case.{where} was {json.dumps(was)[:80]}, now "
+            f"{json.dumps(now)[:80]}); choose another --out-id, or continue that run with its own "
+            f"inputs: pavedem resume {run.path}",
         )
 
 

@@ -26,11 +26,11 @@ _READ_ERRORS = (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile, zli
 def _load_arrays(path: Path, field: str) -> dict:
     if not path.is_file():
         raise InputError(field, str(path), f"an existing file: {WHAT}")
-    with open(path, "rb") as fh:
-        head = fh.read(4)
-    if head != b"PK\x03\x04":  # np.load takes anything else for a pickle and says so
-        raise InputError(field, str(path), f"{WHAT}: a .npz (zip) archive, which this file is not")
     try:
+        with open(path, "rb") as fh:
+            head = fh.read(4)
+        if head != b"PK\x03\x04":  # np.load takes anything else for a pickle and says so
+            raise InputError(field, str(path), f"{WHAT}: a .npz (zip) archive, which this file is not")
         data = np.load(path, allow_pickle=False)
         if not isinstance(data, np.lib.npyio.NpzFile):
             raise ValueError("a single .npy array, not an .npz archive")

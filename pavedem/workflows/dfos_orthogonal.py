@@ -175,13 +175,10 @@ class DfosOrthogonal:
 
     @classmethod
     def from_args(cls, case, args):
-        from pavedem.cli.options import cluster_from_args
+        from pavedem.cli.options import cluster_from_args, local_workers
         from pavedem.cli.study_options import comma_list, seeds, timeout_s, workers
 
-        elsewhere = [f for f, v in (("--scheduler", args.scheduler), ("--local-cluster", args.local_cluster)) if v]
-        elsewhere += ["--cluster"] if args.cluster else []
-        if args.workers is not None and elsewhere:  # local processes and a cluster: one of the two
-            raise InputError("--workers", args.workers, f"no --workers with {elsewhere[0]} (its workers run the sweep)")
+        local_workers(args, 2)  # refused beside a cluster
         return cls(
             case=case,
             seeds=seeds(args),

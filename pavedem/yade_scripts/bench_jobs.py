@@ -227,6 +227,15 @@ def _yi_jobs(root: Path, quick: bool, timeout_s: float, sizes: dict) -> list:
 STUDIES = ("dfos-4pb", "cai2013-csr", "yi2021-dynmod")  # the studies the benchmark times, in its order
 
 
+def _check_only(only, field: str) -> None:
+    """``only`` (study names to keep, or None) must name studies the benchmark times."""
+    from pavedem.errors import InputError
+
+    unknown = sorted(set(only or ()) - set(STUDIES))
+    if unknown:
+        raise InputError(field, ",".join(unknown), f"study names among {', '.join(STUDIES)}")
+
+
 def bench_jobs(
     root,
     quick: bool = False,
@@ -251,15 +260,11 @@ def bench_jobs(
         "cai2013-csr": lambda: _cai_jobs(root, quick, "quick" if quick else cai_preset, timeout_s, cai, cai_rates_1_s),
         "yi2021-dynmod": lambda: _yi_jobs(root, quick, timeout_s, small),
     }
-    unknown = sorted(set(only or ()) - set(makers))
-    if unknown:
-        from pavedem.errors import InputError
-
-        raise InputError("bench jobs: only", unknown, f"study names among {', '.join(makers)}")
+    _check_only(only, "only")
     jobs = []
-    for study, make in makers.items():
+    for study in STUDIES:  # the one list of the benchmark's studies (makers has one entry each)
         if only is None or study in only:
-            jobs += make()
+            jobs += makers[study]()
     return jobs
 
 
@@ -343,11 +348,11 @@ def run_bench(
     cai_preset = cai_preset or os.environ.get("PAVEDEM_BENCH_JOBS_CAI_PRESET") or "paper"
     if cai_preset not in PRESETS:
         raise InputError(preset_field, cai_preset, f"one of {', '.join(PRESETS)}")
+    only_field = "only"
     if only is None and os.environ.get("PAVEDEM_BENCH_JOBS_ONLY"):
         only = [s.strip() for s in os.environ["PAVEDEM_BENCH_JOBS_ONLY"].split(",") if s.strip()]
-    unknown = sorted(set(only or ()) - set(STUDIES))
-    if unknown:
-        raise InputError("PAVEDEM_BENCH_JOBS_ONLY", ",".join(unknown), f"study names among {', '.join(STUDIES)}")
+        only_field = "PAVEDEM_BENCH_JOBS_ONLY"
+    _check_only(only, only_field)
     if skip_steps is None:
         text = os.environ.get("PAVEDEM_BENCH_JOBS_SKIP_STEPS") or "0"
         if not text.strip().isdigit():

@@ -217,10 +217,12 @@ def _checkpoint_line(j: dict) -> str:
     import inspect
 
     from pavedem.workflows.steps import yade_step
+    from pavedem.yade_scripts.runtime.context import checkpoint_interval_after
 
     if j.get("checkpoint_write_s") is None:
         return "  checkpoint write: not measured"
-    interval = inspect.signature(yade_step).parameters["checkpoint_interval_s"].default
+    configured = inspect.signature(yade_step).parameters["checkpoint_interval_s"].default
+    interval = checkpoint_interval_after(configured, j["checkpoint_write_s"])  # what a run stretches it to
     return (
         f"  checkpoint write (not in the blocks): {j['checkpoint_write_s']:.2f} s, "
         f"{100 * j['checkpoint_write_s'] / interval:.2f} % of a run at one every {interval:g} s"

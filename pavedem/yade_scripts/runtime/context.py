@@ -25,9 +25,7 @@ def checkpoint_interval_after(configured_s: float, write_s: float, share_max: fl
     took about 34 s, 11 % of a 300 s interval; with the 5 % cap the interval becomes 680 s.
     Small scenes (a write under 15 s at the default 300 s) keep the configured interval.
     """
-    if write_s < 0 or share_max <= 0:
-        raise ValueError(f"write_s = {write_s}, share_max = {share_max}: expected write_s >= 0, share_max > 0")
-    return max(float(configured_s), float(write_s) / share_max)
+    return max(float(configured_s), max(float(write_s), 0.0) / share_max)  # never raises inside a run
 
 
 class Context:
@@ -141,9 +139,10 @@ class Context:
         if not force and now - self._last_checkpoint_wall < self._interval_now_s:
             return False
         self._serial += 1
+        t0 = time.monotonic()  # the write's duration, immune to wall-clock steps
         checkpoint.write_checkpoint(self.run_dir, self._serial, self.runtime_state())
+        write_s = time.monotonic() - t0
         self._last_checkpoint_wall = time.time()
-        write_s = self._last_checkpoint_wall - now
         if self.checkpoint_interval_s is not None:
             self._interval_now_s = checkpoint_interval_after(self.checkpoint_interval_s, write_s)
         emit("checkpoint", serial=self._serial, write_s=write_s, next_interval_s=self._interval_now_s)

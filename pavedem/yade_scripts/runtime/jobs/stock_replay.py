@@ -152,7 +152,7 @@ class Replay:
             O.switchToScene(job_scene)
         self.syncs += 1
 
-    def _stockengine_times(self) -> list:
+    def _stock_engine_times(self) -> list:
         """The stock engines' times summed over every stock scene of the measurement.
 
         Called in the stock scene. Engines are matched by position, type and label (every
@@ -323,7 +323,7 @@ class Replay:
             "end_job": scene_counts(),
         }
         O.switchToScene(stock_scene)
-        out.update(engines_stock=self._stockengine_times(), end_stock=scene_counts())
+        out.update(engines_stock=self._stock_engine_times(), end_stock=scene_counts())
         O.switchToScene(job_scene)
         out["stock_synced_each_block"] = self.sync_file is not None
         out["stock_syncs"] = self.syncs
