@@ -44,11 +44,14 @@ def test_profile_takes_the_threads_in_force(monkeypatch):
 )
 def test_cli_refuses_a_bad_thread_count_before_writing_anything(tmp_path, capsys, monkeypatch, argv):
     monkeypatch.chdir(tmp_path)
-    code = main([*argv, "--threads", "0"])
-    assert code == 2
-    assert "--threads = '0': expected a positive integer" in capsys.readouterr().err
-    assert list(tmp_path.iterdir()) == []
-    assert THREADS_ENV not in os.environ  # restored after the command
+    for bad in ("0", "100000"):  # 100000 (a typo) was passed to yade -j
+        code = main([*argv, "--threads", bad])
+        assert code == 2
+        assert f"--threads = '{bad}': expected a whole number of YADE threads (yade -jN), 1 to 1024" in (
+            capsys.readouterr().err
+        )
+        assert list(tmp_path.iterdir()) == []
+        assert THREADS_ENV not in os.environ  # restored after the command
 
 
 def _case_file(tmp_path, tiny_beam_overrides, run_table: str):

@@ -40,11 +40,14 @@ RECORDS_NAME = "progress.jsonl"
 THREADS_ENV = "PAVEDEM_YADE_THREADS"
 
 
+MAX_THREADS = 1024  # more than any one node's cores: a larger count is a typo (100000 was accepted)
+
+
 def check_threads(value, option: str = "--threads") -> int:
     """A YADE thread count as an int; InputError naming ``option`` unless it is a positive integer."""
     text = str(value).strip()
-    if isinstance(value, bool) or not text.isdigit() or int(text) < 1:
-        raise InputError(option, value, "a positive integer number of YADE threads (yade -jN)")
+    if isinstance(value, bool) or not text.isdigit() or not 1 <= int(text) <= MAX_THREADS:
+        raise InputError(option, value, f"a whole number of YADE threads (yade -jN), 1 to {MAX_THREADS}")
     return int(text)
 
 
