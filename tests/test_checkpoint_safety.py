@@ -679,7 +679,9 @@ def test_checkpoint_interval_is_stretched_to_keep_writes_under_five_percent():
     assert checkpoint_interval_after(300.0, 2.0) == 300.0  # a small scene keeps the configured interval
     stretched = checkpoint_interval_after(300.0, 34.0)  # the 139,044-ball beam's measured write
     assert stretched > 300.0 and 34.0 / stretched == pytest.approx(0.05)
-    for write_s in (0.0, 1.0, 15.0, 60.0, 600.0):
+    for write_s in (0.0, 1.0, 15.0, 60.0):
         interval = checkpoint_interval_after(300.0, write_s)
-        assert interval >= 300.0 and write_s / interval <= 0.05 + 1e-12
+        assert 300.0 <= interval <= 1200.0 and write_s / interval <= 0.05 + 1e-12
+    # a write slowed by the load (507 s) must not put the next checkpoint hours away: at most 4x
+    assert checkpoint_interval_after(300.0, 507.0) == 1200.0
     assert checkpoint_interval_after(300.0, -1.0) == 300.0  # a clock step never stops a run

@@ -87,7 +87,9 @@ def test_killed_run_resumes_to_the_same_results(tmp_path):
     assert killed.returncode != 0 and killed.of_kind("checkpoint")
     # the record says what the write cost and when the next comes: never sooner than 20x the write
     first = killed.of_kind("checkpoint")[0]
-    assert first["write_s"] > 0 and first["next_interval_s"] >= max(0.05, first["write_s"] / 0.05) * (1 - 1e-9)
+    assert first["write_s"] > 0 and first["write_cpu_s"] > 0
+    assert 0.05 <= first["next_interval_s"] <= 4 * 0.05 + 1e-12
+    assert first["next_interval_s"] == pytest.approx(min(max(0.05, first["write_cpu_s"] / 0.05), 0.2))
     assert not (tmp_path / "cut" / "summary.json").exists()
     time.sleep(1.0)  # a pause between the processes, which the job's wall time must not count
     t2 = time.time()

@@ -12,20 +12,31 @@ from pavedem.yade_scripts.runtime.progress import emit
 
 __all__ = ["Context", "checkpoint_interval_after"]
 
-# A checkpoint may take at most this share of a run's wall time (see checkpoint_interval_after).
+# A checkpoint may take at most this share of a run's time, and its interval grows to at most this many
+# times the configured one (see checkpoint_interval_after).
 CHECKPOINT_SHARE_MAX = 0.05
+CHECKPOINT_STRETCH_MAX = 4.0
 
 
-def checkpoint_interval_after(configured_s: float, write_s: float, share_max: float = CHECKPOINT_SHARE_MAX) -> float:
-    """Wall-clock interval (s) before the next checkpoint, given the last one took ``write_s`` (s).
+def checkpoint_interval_after(
+    configured_s: float,
+    write_s: float,
+    share_max: float = CHECKPOINT_SHARE_MAX,
+    stretch_max: float = CHECKPOINT_STRETCH_MAX,
+) -> float:
+    """Wall-clock interval (s) before the next checkpoint, given the last one took ``write_s`` (s of CPU).
 
-    ``max(configured_s, write_s / share_max)``: the configured interval, stretched so that
-    writing checkpoints costs at most ``share_max`` of the wall time. Measured 2026-12-24 on
-    the 139,044-ball dfos-4pb beam: one checkpoint (scene.yade.gz 137 MB, arrays.npz 110 MB)
-    took about 34 s, 11 % of a 300 s interval; with the 5 % cap the interval becomes 680 s.
-    Small scenes (a write under 15 s at the default 300 s) keep the configured interval.
+    ``min(max(configured_s, write_s / share_max), stretch_max * configured_s)``: the configured
+    interval, stretched so that writing checkpoints costs at most ``share_max`` of the run, but
+    never beyond ``stretch_max`` times the configured one (a run cut off loses at most that). The
+    write is timed in CPU seconds of the process: on a loaded machine its wall time grows with the
+    load (a 34 s write took 507 s of wall time beside a sweep at higher priority, 2026-12-24). Measured
+    2026-12-24 on the 139,044-ball dfos-4pb beam: one checkpoint (scene.yade.gz 137 MB, arrays.npz
+    110 MB) took about 34 s, 11 % of a 300 s interval; with the 5 % share the interval becomes
+    680 s. Small scenes (a write under 15 s at the default 300 s) keep the configured interval.
     """
-    return max(float(configured_s), max(float(write_s), 0.0) / share_max)  # never raises inside a run
+    stretched = max(float(configured_s), max(float(write_s), 0.0) / share_max)  # never raises inside a run
+    return min(stretched, stretch_max * float(configured_s))
 
 
 class Context:
@@ -130,8 +141,8 @@ class Context:
         """Write a checkpoint if the wall-clock interval has passed (or ``force``).
 
         The interval is the configured one, stretched after each write so that checkpoints
-        cost at most 5 % of the wall time (:func:`checkpoint_interval_after`); the
-        ``checkpoint`` progress record gives the write's duration and the next interval.
+        cost at most 5 % of the run, to at most 4x (:func:`checkpoint_interval_after`); the
+        ``checkpoint`` progress record gives the write's wall and CPU time and the next interval.
         """
         if self.checkpoint_interval_s is None and not force:
             return False
@@ -139,11 +150,17 @@ class Context:
         if not force and now - self._last_checkpoint_wall < self._interval_now_s:
             return False
         self._serial += 1
-        t0 = time.monotonic()  # the write's duration, immune to wall-clock steps
+        t0, c0 = time.monotonic(), time.process_time()  # immune to wall-clock steps; CPU: to the load
         checkpoint.write_checkpoint(self.run_dir, self._serial, self.runtime_state())
-        write_s = time.monotonic() - t0
+        write_s, write_cpu_s = time.monotonic() - t0, time.process_time() - c0
         self._last_checkpoint_wall = time.time()
         if self.checkpoint_interval_s is not None:
-            self._interval_now_s = checkpoint_interval_after(self.checkpoint_interval_s, write_s)
-        emit("checkpoint", serial=self._serial, write_s=write_s, next_interval_s=self._interval_now_s)
+            self._interval_now_s = checkpoint_interval_after(self.checkpoint_interval_s, write_cpu_s)
+        emit(
+            "checkpoint",
+            serial=self._serial,
+            write_s=write_s,
+            write_cpu_s=write_cpu_s,
+            next_interval_s=self._interval_now_s,
+        )
         return True
