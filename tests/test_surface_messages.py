@@ -14,6 +14,7 @@ import tempfile
 
 import pytest
 from test_cli_contract import run_cli, strict_loads
+from test_surface_run_dirs import calibrate_fit_argv
 
 
 def _refused(argv, *words) -> str:
@@ -168,17 +169,7 @@ def test_workers_beside_a_cluster_are_refused_by_batch_and_calibrate_fit(tmp_pat
         '[design]\nkind = "full"\nfactors = { a = [1.0, 2.0] }\n'
     )
     _refused(["batch", plan, "--workers", "2", "--local-cluster", "2", "--out", tmp_path / "b"], "--workers")
-    target = tmp_path / "t.csv"
-    target.write_text("rate_1_s,peak_stress_pa\n0.005,6.74e6\n")
-    fit = [
-        "calibrate",
-        "fit",
-        "cai2013-csr",
-        "--target",
-        target,
-        "--params",
-        "contacts.strength_rate.exponent=0.25:0.4",
-    ]
+    fit = calibrate_fit_argv(tmp_path)
     _refused([*fit, "--workers", "2", "--local-cluster", "2", "--out", tmp_path / "f"], "--workers", "--local-cluster")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.toml", "t.csv"]
     code, out, _ = run_cli(["batch", plan, "--dry-run"])  # the default (1 local process) still runs

@@ -23,6 +23,21 @@ def _refused(argv, field: str) -> str:
     return err
 
 
+def calibrate_fit_argv(folder) -> list:
+    """``pavedem calibrate fit`` of cai2013-csr on a one-peak target written into ``folder``."""
+    target = folder / "t.csv"
+    target.write_text("rate_1_s,peak_stress_pa\n0.005,6.74e6\n")
+    return [
+        "calibrate",
+        "fit",
+        "cai2013-csr",
+        "--target",
+        target,
+        "--params",
+        "contacts.strength_rate.exponent=0.25:0.4",
+    ]
+
+
 def _dfos_inputs(*overrides) -> dict:
     case = load_case("dfos-4pb", preset="quick", overrides=list(overrides))
     return {"kind": "dfos-4pb", "case": case.model_dump(mode="json"), "seeds": 1}
@@ -92,16 +107,6 @@ def test_unreadable_manifest_or_summary_is_refused(tmp_path, text):
     _refused(["resume", run.path, "--no-progress"], "summary.json")
     (run.path / "manifest.json").write_text(text)
     _refused(["resume", run.path, "--no-progress"], "manifest.json")
-    target = tmp_path / "t.csv"
-    target.write_text("rate_1_s,peak_stress_pa\n0.005,6.74e6\n")
-    fit = [
-        "calibrate",
-        "fit",
-        "cai2013-csr",
-        "--target",
-        target,
-        "--params",
-        "contacts.strength_rate.exponent=0.25:0.4",
-    ]
+    fit = calibrate_fit_argv(tmp_path)
     _refused([*fit, "--out", run.path, "--no-progress"], "manifest.json")
     assert (run.path / "manifest.json").read_text() == text
