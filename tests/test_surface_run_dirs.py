@@ -91,12 +91,12 @@ def test_resume_ok_compares_an_older_case_as_it_ran(tmp_path):
         new_run("dfos-4pb", "dfos-4pb", _dfos_inputs(), 1, root=tmp_path, run_id=old_again.path.name, exist_ok=True)
 
 
-def test_a_directory_that_is_not_a_run_is_not_reused(tmp_path):
-    (tmp_path / "dfos-4pb" / "mine").mkdir(parents=True)
-    (tmp_path / "dfos-4pb" / "mine" / "notes.txt").write_text("mine")
-    with pytest.raises(InputError, match="holds no manifest.json"):
-        new_run("dfos-4pb", "dfos-4pb", _dfos_inputs(), 1, root=tmp_path, run_id="mine", exist_ok=True)
-    assert sorted(p.name for p in (tmp_path / "dfos-4pb" / "mine").iterdir()) == ["notes.txt"]
+def test_a_directory_prepared_before_its_run_is_made_is_used(tmp_path):
+    # a calibration evaluation links its shared specimen into the directory, then makes the run there
+    (tmp_path / "dfos-4pb" / "trial").mkdir(parents=True)
+    (tmp_path / "dfos-4pb" / "trial" / "specimen").mkdir()
+    run = new_run("dfos-4pb", "dfos-4pb", _dfos_inputs(), 1, root=tmp_path, run_id="trial", exist_ok=True)
+    assert sorted(p.name for p in run.path.iterdir()) == ["inputs.json", "manifest.json", "specimen"]
 
 
 @pytest.mark.parametrize("text", ["{not json", "[1, 2]"])

@@ -216,7 +216,7 @@ def _check_same_run(run: RunDir, kind: str, inputs: dict) -> None:
 
     manifest = run.manifest()
     if not manifest and not (run.path / "inputs.json").exists():
-        raise InputError("--out-id", str(run.path), "a run directory of pavedem's (it holds no manifest.json)")
+        return  # no run yet: files put there before the run is made (a calibration's shared specimen)
     stored = run.inputs()
     old_kind = manifest.get("kind", stored.get("kind"))
     if old_kind != kind:
