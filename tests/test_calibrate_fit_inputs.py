@@ -262,3 +262,23 @@ def test_the_polish_step_is_the_studys_unless_given_and_not_part_of_the_inputs(y
     assert CalibrationFit(study="cai2013-csr", **kw).polish_fd_step() == STUDY_FD_STEP["cai2013-csr"] == 0.1
     other = CalibrationFit(study="yi2021-dynmod", fd_step=0.2, **kw)
     assert other.polish_fd_step() == 0.2 and other.inputs() == fit.inputs()
+
+
+def test_a_trial_killed_while_its_values_were_stored_is_marked_failed_on_resume(tmp_path):
+    # make test, 2026-12-24: a calibration killed between a trial's two parameter writes resumed with a
+    # KeyError 'u1' traceback; such a trial cannot run again with the same values
+    import optuna
+
+    from pavedem.calibration.search import Search
+    from pavedem.calibration.space import Parameter
+
+    params = (Parameter("a.b", 1.0, 2.0), Parameter("a.c", 1.0, 2.0))
+    study = optuna.create_study(direction="minimize")
+    half = study.ask()
+    half.suggest_float("u0", 0.0, 1.0)  # killed here: no u1
+    ran, lines = [], []
+    search = Search(study, params, None, "relative", lambda named: ran.extend(named) or [], budget=10, log=lines.append)
+    search.resume_unfinished()
+    assert ran == []  # nothing run with made-up values
+    assert study.trials[half.number].state == optuna.trial.TrialState.FAIL
+    assert any("killed before all its values were stored" in line for line in lines)

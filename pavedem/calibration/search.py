@@ -202,6 +202,13 @@ class Search:
         waiting = [t for t in self.study.trials if t.state == optuna.trial.TrialState.WAITING]
         asked = [self.study.ask(self._dists()) for _ in waiting]
         running = [t for t in self.study.trials if t.state == optuna.trial.TrialState.RUNNING]
+        # a calibration killed while a trial's values were being stored leaves it with some of them
+        # only: it cannot run again with the same values, so it is marked failed (it counts in the budget)
+        names = [f"u{i}" for i in range(len(self.params))]
+        for t in [t for t in running if not all(n in t.params for n in names)]:
+            self.study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+            self.log(f"trial-{t.number:04d}: killed before all its values were stored; marked failed")
+        running = [t for t in running if all(n in t.params for n in names)]
         # a Trial handle on a stored running trial (optuna has no public accessor; its id is FrozenTrial's)
         objs = [
             optuna.trial.Trial(self.study, t._trial_id) for t in running if t.number not in {a.number for a in asked}
