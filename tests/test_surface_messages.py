@@ -180,3 +180,24 @@ def test_a_mistyped_capitalised_key_is_named():
     # the union filter must not take the user's own key for a schema name ("(top level) = 3" before the fix)
     _refused(["validate", "dfos-4pb", "--set", "Seed=3"], "Seed = 3", "no such key")
     _refused(["validate", "dfos-4pb", "--set", "specimen.Mould=1"], "specimen.Mould = 1")
+
+
+@pytest.mark.parametrize(
+    "setting, words",
+    [
+        # 4e8 axial zones: the engine would have tried to build the grid (tens of GB)
+        ("sensor.grid.axial_spacing_m=1e-9", ["sensor.grid.axial_spacing_m = 1e-09", "at most 100,000"]),
+        ("sensor.grid.zones_across=100000", ["sensor.grid.zones_across", "64"]),
+        ("sensor.ofdr.sampling_m=1e-12", ["sensor.ofdr.sampling_m = 1e-12"]),
+        ("sensor.ofdr.spatial_resolution_m=1", ["sensor.ofdr.spatial_resolution_m = 1.0", "within the 0.4 m sensor"]),
+    ],
+)
+def test_a_sensor_grid_or_readout_beyond_any_machine_is_refused_before_work(tmp_path, setting, words):
+    _refused(["validate", "dfos-4pb", "--set", setting], *words)
+    _refused(["run", "dfos-4pb", "--set", setting, "--root", tmp_path], *words)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_paper_presets_sensor_grid_is_within_the_limits():
+    code, out, err = run_cli(["validate", "dfos-4pb", "--preset", "paper"])
+    assert code == 0, err

@@ -66,6 +66,7 @@ class Case(StrictModel):
         length = m.length_m if m.shape == "prism" else 2 * m.radius_m
         if s.length_m is not None and s.length_m > length:
             raise ValueError(f"sensor.length_m = {s.length_m}: expected at most the specimen length {length} m")
+        _check_sensor_sampling(s, s.length_m or length)
         ch = self.specimen.channel
         if ch is not None:
             self.specimen.channel = ch.model_copy(
@@ -78,6 +79,36 @@ class Case(StrictModel):
                 }
             )
         return self
+
+
+# Most axial FDM zones / OFDR points along a sensor: 250x the paper preset's 400 zones (1 mm over 400 mm)
+# and 650x its 154 OFDR points. A typo such as axial_spacing_m = 1e-9 asked for 4e8 zones (tens of GB, and
+# a sub-step shrinking with the zone) and was found only when the engine built the grid.
+MAX_AXIAL_ZONES = 100_000
+MAX_OFDR_POINTS = 100_000
+
+
+def _check_sensor_sampling(s, length_m: float) -> None:
+    """The sensor's axial grid and OFDR read-out: a size the solver and the report can hold."""
+    n_axial = length_m / s.grid.axial_spacing_m
+    if n_axial > MAX_AXIAL_ZONES:
+        raise ValueError(
+            f"sensor.grid.axial_spacing_m = {s.grid.axial_spacing_m}: expected at least "
+            f"{length_m / MAX_AXIAL_ZONES:.3g} m ({n_axial:.3g} zones along the {length_m} m sensor; at most "
+            f"{MAX_AXIAL_ZONES:,})"
+        )
+    for key in ("sampling_m", "spatial_resolution_m"):
+        value = getattr(s.ofdr, key)
+        if length_m / value > MAX_OFDR_POINTS:
+            raise ValueError(
+                f"sensor.ofdr.{key} = {value}: expected at least {length_m / MAX_OFDR_POINTS:.3g} m "
+                f"(at most {MAX_OFDR_POINTS:,} along the {length_m} m sensor)"
+            )
+    if s.ofdr.spatial_resolution_m > length_m:
+        raise ValueError(
+            f"sensor.ofdr.spatial_resolution_m = {s.ofdr.spatial_resolution_m}: expected a gauge length within "
+            f"the {length_m} m sensor"
+        )
 
 
 # Case fields added after runs had been made, with the value that reproduces how such a run ran. A run's

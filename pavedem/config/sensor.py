@@ -23,7 +23,8 @@ class OfdrConfig(StrictModel):
 class SensorGridConfig(StrictModel):
     """FDM grid of the sensor: zones across the section and axial zone length."""
 
-    zones_across: int = Field(4, ge=2, description="zones across the section (at least 2)")
+    # at most 64 (the paper preset has 6): 64 across makes some 3,200 zones a section
+    zones_across: int = Field(4, ge=2, le=64, description="zones across the section (2 to 64)")
     axial_spacing_m: float = Field(0.004, gt=0, description="axial zone length")
 
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import math
-import tempfile
-from pathlib import Path
 
+from pavedem.runs.scratch import scratch_dir
 from pavedem.yade_scripts import run_yade_job
 from pavedem.yade_scripts.reader import read_json
 
@@ -66,9 +65,9 @@ def bench_params(quick: bool = False) -> dict:
 def run_bench(quick: bool = False, run_dir=None) -> dict:
     """ms per step of (a) stock CohFrictPhys, (b) extension at its adaptive k, (c) naive Python every step."""
     p = bench_params(quick)
-    run_dir = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="pavedem-bench-laws-"))
-    run_yade_job("laws_bench", p, run_dir, timeout_s=1800)
-    rows = {r["variant"]: r for r in read_json(run_dir, "bench.json")["rows"]}
+    with scratch_dir(run_dir, "pavedem-bench-laws-") as run_dir:
+        run_yade_job("laws_bench", p, run_dir, timeout_s=1800)
+        rows = {r["variant"]: r for r in read_json(run_dir, "bench.json")["rows"]}
     a, b, c = (rows[v]["ms_per_step"] for v in ("stock", "extension", "naive"))
     ext = rows["extension"]
     result = {

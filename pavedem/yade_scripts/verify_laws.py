@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from pavedem.runs.scratch import scratch_dir
 from pavedem.verification import Check
 from pavedem.yade_scripts import run_yade_job
 from pavedem.yade_scripts.reader import read_json
@@ -388,10 +388,9 @@ def run_checks(quick: bool = False, run_dir=None) -> list:
     ``quick`` shortens the scenes (a third of the creep and relaxation time, faster ramps).
     """
     scenes = scene_params(quick)
-    base = Path(run_dir) if run_dir is not None else Path(tempfile.mkdtemp(prefix="pavedem-verify-laws-"))
-    res_auto = _run_scenes(scenes, None, base / "k_default")
-    k1_scenes = scenes
-    res_k1 = _run_scenes(k1_scenes, 1, base / "k_1")
+    with scratch_dir(run_dir, "pavedem-verify-laws-") as base:
+        res_auto = _run_scenes(scenes, None, base / "k_default")
+        res_k1 = _run_scenes(scenes, 1, base / "k_1")
     checks = []
     for name, sp in scenes.items():
         sp = dict(sp, record_every=sp.get("record_every", 10))
