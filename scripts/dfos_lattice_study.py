@@ -8,6 +8,7 @@ the same command continues; a run cut off mid-way also continues with ``pavedem 
     python scripts/dfos_lattice_study.py run cubic-4mm fcc-4mm --seeds 3 --workers 2
     python scripts/dfos_lattice_study.py run cubic-1.5mm --seeds 1 --workers 2 --timeout-h 24
     python scripts/dfos_lattice_study.py report --out docs/results/dfos-4pb-lattice
+    python scripts/dfos_lattice_study.py composition runs/dfos-4pb/lattice-cubic-2.5mm ...
 
 The report collects the finished runs: per seed the coefficient, the beams' effective moduli and
 loads at the last stage; per configuration mean and spread; a figure of both against ball size.
@@ -355,6 +356,100 @@ def report(root: Path, out: Path) -> int:
     return 0
 
 
+# the contact kinds of a dfos-4pb specimen (phase codes of the body table: 1 aggregate, 2 mortar) and the
+# four_point_bending job's bond detection: pairs within 1.05 x (r1 + r2) at the start are bonded
+_AGGREGATE, _MORTAR = 1, 2
+BOND_DETECTION_FACTOR = 1.05
+
+
+def composition(bodies_npz: Path) -> dict:
+    """What a specimen's contacts are: balls per aggregate and the shares of each contact kind.
+
+    mortar-mortar and aggregate-mortar are parallel bonds of Table 7 (the interface's tensile strength
+    0.9 % of the mortar's); "interior" joins two balls of one aggregate (2 GPa, unbreakable in practice);
+    "two aggregates" touch without a bond (linear contact). Counted like the job: every pair closer than
+    1.05 (r1 + r2) at the start.
+    """
+    from scipy.spatial import cKDTree
+
+    z = np.load(bodies_npz)
+    pos, radius, phase, agg = z["pos_m"], z["radius_m"], z["phase"], z["aggregate_id"]
+    pairs = cKDTree(pos).query_pairs(2 * BOND_DETECTION_FACTOR * float(radius.max()), output_type="ndarray")
+    i, j = pairs.T
+    close = np.linalg.norm(pos[i] - pos[j], axis=1) <= BOND_DETECTION_FACTOR * (radius[i] + radius[j])
+    i, j = i[close], j[close]
+    both_agg = (phase[i] == _AGGREGATE) & (phase[j] == _AGGREGATE)
+    kinds = {
+        "mortar_mortar": (phase[i] == _MORTAR) & (phase[j] == _MORTAR),
+        "aggregate_mortar": phase[i] != phase[j],
+        "interior": both_agg & (agg[i] == agg[j]),
+        "two_aggregates": both_agg & (agg[i] != agg[j]),
+    }
+    n_agg = len(np.unique(agg[phase == _AGGREGATE]))
+    out = {
+        "balls": len(radius),
+        "aggregates": n_agg,
+        "balls_per_aggregate": float((phase == _AGGREGATE).sum() / max(n_agg, 1)),
+        "aggregate_ball_fraction": float((phase == _AGGREGATE).mean()),
+        "contacts": int(close.sum()),
+    }
+    out.update({f"share_{k}": float(m.mean()) for k, m in kinds.items()})
+    return out
+
+
+def composition_rows(run_dirs) -> list[dict]:
+    """Per run directory and seed: the specimen's composition and its Condition I beam's loads and breakage."""
+    from pavedem.workflows.bending import read_bending
+
+    rows = []
+    for run_dir in map(Path, run_dirs):
+        for seed_dir in sorted(run_dir.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):
+            bodies = seed_dir / "specimen" / "bodies.npz"
+            cond_dir = seed_dir / f"span-{SPAN}" / "condition-I"
+            if not bodies.is_file():
+                continue
+            row = {"run": run_dir.name, "seed": int(seed_dir.name.split("-")[1]), **composition(bodies)}
+            if (cond_dir / "stages.csv").is_file():
+                cond = read_bending(cond_dir)
+                loads = cond["stages"]["load_n"]
+                travel = cond["stages"]["roller_travel_m"]
+                row["load_n_stage_1"] = float(loads[0])
+                row["stage_1_travel_mm"] = float(travel[0]) * 1e3
+                row["load_n_last_stage"] = float(loads[-1])
+                row["last_travel_mm"] = float(travel[-1]) * 1e3
+                row["bonds_broken_pct"] = float(cond["summary"]["laws"]["breakage"]["total_pct"])
+            rows.append(row)
+    return rows
+
+
+def composition_report(run_dirs, out: Path | None) -> int:
+    rows = composition_rows(run_dirs)
+    if not rows:
+        print("no specimens (seed-*/specimen/bodies.npz) under the given run directories", file=sys.stderr)
+        return 1
+    head = (
+        "| run | seed | balls | aggregates | balls / aggregate | mortar-mortar | aggregate-mortar | interior "
+        "| two aggregates | load at stage 1 (N) | load at the last stage (N) | bonds broken |"
+    )
+    lines = [head, "|" + "---|" * 12]
+    for r in rows:
+        load_1 = f"{r['load_n_stage_1']:,.0f} ({r['stage_1_travel_mm']:g} mm)" if "load_n_stage_1" in r else "-"
+        load_n = f"{r['load_n_last_stage']:,.0f} ({r['last_travel_mm']:g} mm)" if "load_n_last_stage" in r else "-"
+        broken = f"{r['bonds_broken_pct']:.1f} %" if "bonds_broken_pct" in r else "-"
+        lines.append(
+            f"| {r['run']} | {r['seed']} | {r['balls']:,} | {r['aggregates']} | {r['balls_per_aggregate']:.1f} "
+            f"| {r['share_mortar_mortar']:.1%} | {r['share_aggregate_mortar']:.1%} | {r['share_interior']:.1%} "
+            f"| {r['share_two_aggregates']:.1%} | {load_1} | {load_n} | {broken} |"
+        )
+    text = "\n".join(lines) + "\n"
+    print(text, end="")
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_csv(out / "composition.csv", rows)
+        (out / "composition.md").write_text(text)
+    return 0
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -373,7 +468,12 @@ def main(argv=None) -> int:
     q = sub.add_parser("report", help="collect the finished configurations")
     q.add_argument("--root", type=Path, default=Path("runs"))
     q.add_argument("--out", type=Path, default=Path("docs/results/dfos-4pb-lattice"))
+    c = sub.add_parser("composition", help="contact kinds of the runs' specimens, their stage-1 and last loads")
+    c.add_argument("run_dirs", nargs="+", type=Path, help="dfos-4pb run directories (ROOT/dfos-4pb/NAME)")
+    c.add_argument("--out", type=Path, default=None, help="also write composition.csv and composition.md here")
     args = p.parse_args(argv)
+    if args.command == "composition":
+        return composition_report(args.run_dirs, args.out)
     if args.command == "run":
         run(args.labels, args.seeds, args.root, args.threads, args.workers, args.timeout_h)
         return 0

@@ -155,6 +155,10 @@ def test_tiny_end_to_end_rises_with_a_lab_fitted_burgers_mastic(tmp_path, capsys
         assert p["time_scale"] == pytest.approx(2000.0 / p["frequency_hz"])
         # the a-priori inertia estimate of an elastic rod shaken at f_sim: theta = 2 pi f_sim H / c
         assert p["theta"] < 0.3 and p["inertia_estimate"] < 0.035
+        # the passes follow the fitted mastic's 12.5 ms relaxation: at most 0.15 of it a pass (20 passes a
+        # cycle gave h / tau = 4 at 1 Hz, and its element's |E*| 29 % low: tests/test_yi2021_passes.py)
+        assert 0 < p["viscous_step_over_tau_max"] <= maker.validate().viscous_step_max * (1 + 1e-6)
+    assert pts[1.0]["law_passes_per_cycle"] > pts[10.0]["law_passes_per_cycle"] > 20
     check = summary["burgers"]["none"]
     assert check["contact_rise_ratio"] == pytest.approx(7728 / 3942, rel=1e-6)
     assert check["source"] == "user's fitted.csv through Eqs. 1-8" and check["burgers_share"] == 1.0

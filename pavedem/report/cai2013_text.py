@@ -175,6 +175,32 @@ def _strength_rate_md(sr) -> str:
     return line
 
 
+def _viscous_step_md(summary: dict, visc_eps: float) -> str:
+    """What the viscous updates met: the asked ``visc_eps`` and the longest step the runs took."""
+    taken = [
+        p["viscous_step_over_tau_max"]
+        for entry in summary["by_strength"].values()
+        for p in entry["per_rate"]
+        if p.get("viscous_step_over_tau_max") is not None
+    ]
+    text = f"viscous step asked <= {visc_eps:g} of the fastest Burgers time constant"
+    if not taken:
+        return text + " (the longest step taken was not recorded by these runs)."
+    return text + f"; the longest taken: {max(taken):.3g} of it."
+
+
+def _viscous_warning(summary: dict, visc_eps: float) -> str:
+    over = summary.get("viscous_step_not_met_at_1_s") or []  # (not recorded before 2026-12-24)
+    if not over:
+        return ""
+    return (
+        f" The viscous step limit ({visc_eps:g} of the fastest Burgers time constant) is NOT met at "
+        f"{', '.join(f'{r:g}' for r in over)} 1/s: the time-scaling factor divided the viscosities until a "
+        "single DEM step exceeds it (the explicit Maxwell update turns unstable past 2 tau_M per step); "
+        "those peaks are not the model's at that rate."
+    )
+
+
 def _moments_md(summary) -> str:
     if not summary.get("moments", True):
         return "- Bending and twisting: off (no virtual bond)."
@@ -352,7 +378,8 @@ def report_md(summary, test, specimens) -> str:
             if qs_min < 0.9
             else "."
         )
-        + _failing_runs(summary),
+        + _failing_runs(summary)
+        + _viscous_warning(summary, test.visc_eps),
         "",
         "## Method and assumptions",
         "",
@@ -361,7 +388,7 @@ def report_md(summary, test, specimens) -> str:
         _strength_rate_md(sr),
         _moments_md(summary),
         f"- Density scaling x{test.density_scaling:g}, local damping {test.damping:g}, no gravity; "
-        f"viscous step <= {test.visc_eps:g} of the fastest Burgers time constant.",
+        + _viscous_step_md(summary, test.visc_eps),
         "- Axial stress: mean of the top and bottom platen forces over the mould cross-section pi R^2 "
         "(engineering stress); axial strain: platen approach over the height at the start of loading.",
         f"- Radial strain: particles centred within {test.mid_band_fraction:g} H around mid-height that touch "

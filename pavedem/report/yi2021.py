@@ -88,9 +88,16 @@ def _modulus_vs_frequency(run, points, log: bool):
 
 def _passes(summary) -> str:
     per_cycle = summary.get("law_passes_per_cycle")
-    if per_cycle:
-        return f"{per_cycle:g} times per simulated cycle (its lag is the same fraction of a cycle at every scaling)"
-    return "at the adaptive interval (its lag, in cycles, grows with the scaling)"
+    if not per_cycle:
+        return "at the adaptive interval (its lag, in cycles, grows with the scaling)"
+    text = f"{per_cycle:g} times per simulated cycle (its lag is the same fraction of a cycle at every scaling)"
+    used = [p.get("law_passes_per_cycle") for p in summary["points"]]
+    if any(u and u > per_cycle for u in used) and summary.get("viscous_step_max"):
+        text += (
+            f", more where the Burgers contacts relax faster than a pass: at most {summary['viscous_step_max']:g} "
+            "of their fastest relaxation time per pass (column 'passes'; the pass is first-order accurate in it)"
+        )
+    return text
 
 
 def _report_md(maker, summary) -> str:
@@ -111,8 +118,8 @@ def _report_md(maker, summary) -> str:
         f"slider) {_passes(summary)}.",
         "",
         "| ageing | f (Hz) | DEM E* (MPa) | lab E* (MPa) | error vs lab | phase (deg) | S | steps/cycle | "
-        "theta | inertia | bottom/top | platen kept | CPU (s) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "passes | theta | inertia | bottom/top | platen kept | CPU (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in pts:
         lab = f"{p['lab_dynamic_modulus_pa'] / 1e6:.0f}" if p["lab_dynamic_modulus_pa"] else "-"
@@ -120,6 +127,7 @@ def _report_md(maker, summary) -> str:
         lines.append(
             f"| {p['ageing']} | {p['frequency_hz']:g} | {p['dynamic_modulus_pa'] / 1e6:.0f} | {lab} | {err} | "
             f"{p['phase_angle_deg']:.2f} | {p['time_scale']:g} | {p['steps_per_cycle']:.0f} | "
+            f"{format(p['law_passes_per_cycle'], 'g') if p.get('law_passes_per_cycle') else '-'} | "
             f"{p['theta']:.3f} | {100 * p['inertia_estimate']:.2f} % | "
             f"{p['bottom_over_top_force_amplitude']:.3f} | {'yes' if p['platen_contact_kept'] else 'NO'} | "
             f"{p['cpu_s']:.0f} |"
@@ -141,6 +149,19 @@ def _report_md(maker, summary) -> str:
             + ", ".join(f"{p['ageing']} {p['frequency_hz']:g} Hz" for p in dynamic)
             + ". Inertia enters these moduli and phase angles: lower `test.simulated_frequency_hz`.",
         ]
+    coarse = [p for p in pts if (p.get("viscous_step_over_tau_max") or 0.0) > 1.0]
+    if coarse:
+        lines += [
+            "",
+            "**Viscous step longer than the fastest Burgers time constant** (h / tau up to "
+            f"{max(p['viscous_step_over_tau_max'] for p in coarse):.3g}): "
+            + ", ".join(f"{p['ageing']} {p['frequency_hz']:g} Hz" for p in coarse)
+            + ". The scaling S divided the viscosities until the explicit update no longer follows the "
+            "relaxation (the Maxwell update is unstable past 2 tau_M per step): these points are not the model's.",
+        ]
+    taken = [p["viscous_step_over_tau_max"] for p in pts if p.get("viscous_step_over_tau_max") is not None]
+    if taken:
+        lines += ["", f"Longest viscous step over the fastest Burgers time constant: {max(taken):.3g}."]
     rising = summary["modulus_rises_with_frequency"]
     lines += [
         "",

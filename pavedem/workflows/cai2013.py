@@ -181,6 +181,11 @@ class CaiCsr:
             f"{summary['particles']} particles; wall time {summary['wall_time_s']} s (YADE jobs "
             f"{summary['engine_wall_time_s']} s)"
         )
+        if summary.get("viscous_step_not_met_at_1_s"):
+            rates = ", ".join(f"{r:g}" for r in summary["viscous_step_not_met_at_1_s"])
+            print(
+                f"WARNING: the viscous step limit visc_eps = {summary['visc_eps']:g} was not met at {rates} 1/s (report.md)"
+            )
 
     def validate(self):
         """Check everything before work starts (exit 2 on bad input, nothing written)."""
@@ -291,6 +296,8 @@ class CaiCsr:
             "bonds": int(summ.get("n_bonds", 0)),
             "particle_contacts_at_build": summ.get("n_particle_contacts"),
             "radial_method_version": int(summ.get("radial_strain_method_version", 1)),
+            # the longest viscous step over the fastest Burgers time constant (None: run before 2026-12-24)
+            "viscous_step_over_tau_max": (summ.get("laws") or {}).get("viscous_step_over_tau_max"),
             "out": out,
         }
 
@@ -299,6 +306,23 @@ def _sample_sd(values) -> float | None:
     """Sample standard deviation (ddof = 1) over seeds; None for a single seed."""
     values = np.asarray(values, float)
     return float(values.std(ddof=1)) if len(values) > 1 else None
+
+
+def viscous_step_not_met(summary: dict, visc_eps: float) -> list:
+    """The rates whose longest viscous step exceeded ``visc_eps`` of the fastest Burgers time constant."""
+    return sorted(
+        {
+            p["rate_1_s"]
+            for entry in summary["by_strength"].values()
+            for p in entry["per_rate"]
+            if (p.get("viscous_step_over_tau_max") or 0.0) > visc_eps * (1 + 1e-9)
+        }
+    )
+
+
+def _max_or_none(values):
+    values = [v for v in values if v is not None]
+    return max(values) if values else None
 
 
 def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float) -> dict:
@@ -324,6 +348,9 @@ def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float
                     "peaked_all": all(r["peaked"] for r in rows if r["rate_1_s"] == rate),
                     "lab_peak_pa": lab,
                     "ratio_to_lab": float(peaks.mean() / lab),
+                    "viscous_step_over_tau_max": _max_or_none(
+                        r.get("viscous_step_over_tau_max") for r in rows if r["rate_1_s"] == rate
+                    ),
                 }
             )
         fit = power_law_fit(
@@ -387,6 +414,8 @@ def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float
             }
             for r in results
         ],
+        "visc_eps": test.visc_eps,
+        "viscous_step_not_met_at_1_s": viscous_step_not_met({"by_strength": by_strength}, test.visc_eps),
         "radial_strain_valid": all(r["radial_method_version"] >= 2 for r in results),
         "particles": specimens[0]["particle_count"],
         "mean_coordination": float(np.mean([s["mean_coordination"] for s in specimens])),

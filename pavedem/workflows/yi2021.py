@@ -21,6 +21,7 @@ from pavedem.workflows.yi2021_contacts import (
     burgers_check,
     burgers_set,
     case_burgers_set,
+    passes_per_cycle,
     read_burgers_file,
 )
 from pavedem.yade_scripts.reader import read_csv, read_json
@@ -86,7 +87,15 @@ class DynamicModulusTest(StrictModel):
     gauge_fraction: float = Field(_J["gauge_fraction"], gt=0, lt=1)
     law_pass_interval: int | None = Field(_J["law_pass_interval"], ge=1)
     law_passes_per_cycle: float | None = Field(
-        _L["law_passes_per_cycle"], ge=4, description="contact-law passes per simulated cycle"
+        _L["law_passes_per_cycle"], ge=4, description="contact-law passes per simulated cycle (at least)"
+    )
+    # 2026-12-24: a lab-fitted mastic relaxes in 12.5 ms: at 1 Hz and 20 passes a cycle its |E*| came 29 % low
+    viscous_step_max: float | None = Field(
+        0.15,
+        gt=0,
+        le=1,
+        description="longest pass interval over the Burgers contacts' fastest relaxation time: more passes "
+        "per cycle where law_passes_per_cycle is too few (about 1 % on a Burgers element's |E*|); None: off",
     )
     contacts_from: Literal["paper-tables", "case"] = Field(
         "paper-tables",
@@ -160,7 +169,7 @@ def dynmod_params(case, test: DynamicModulusTest, specimen_npz, contacts: dict, 
             "seating_cycles": test.seating_cycles,
             "peak_strain": test.peak_strain,
             "samples_per_cycle": test.samples_per_cycle,
-            "law_passes_per_cycle": test.law_passes_per_cycle,
+            "law_passes_per_cycle": passes_per_cycle(test, contacts, frequency_hz),
         },
         "damping": test.damping,
         "timestep_safety": test.timestep_safety,
@@ -392,6 +401,12 @@ class Yi2021DynamicModulus:
                     "inertia_estimate": s["rod_inertia"]["modulus_error"],
                     "transit_steps": s["rod_inertia"]["transit_steps"],
                     "law_pass_steps": s["laws"]["k"] if s["laws"] else None,
+                    "law_passes_per_cycle": read_json(r["dir"], "job.json")["params"]["loading"].get(
+                        "law_passes_per_cycle"
+                    ),
+                    # the longest viscous step over the fastest (scaled) Burgers time constant; None: not
+                    # recorded (before 2026-12-24) or no Burgers contact
+                    "viscous_step_over_tau_max": (s["laws"] or {}).get("viscous_step_over_tau_max"),
                     "n_steps": s["n_steps"],
                     "cpu_s": s["cpu_s"],
                 }
@@ -416,6 +431,7 @@ class Yi2021DynamicModulus:
             "fit_cycles": test.fit_cycles,
             "seating_cycles": test.seating_cycles,
             "law_passes_per_cycle": test.law_passes_per_cycle,
+            "viscous_step_max": test.viscous_step_max,
             "wall_time_s": round(wall_s, 1),
             "yade_cpu_s": round(sum(p["cpu_s"] for p in points), 1),
         }

@@ -9,6 +9,7 @@ of how far a Burgers set can make the modulus rise over the frequency band. Used
 from __future__ import annotations
 
 import copy
+import math
 
 __all__ = [
     "TARGET_POISSON",
@@ -18,6 +19,8 @@ __all__ = [
     "case_burgers_set",
     "ageing_contacts",
     "burgers_check",
+    "fastest_burgers_time_s",
+    "passes_per_cycle",
 ]
 
 # the mastic Poisson ratio of the paper's kratio line, and nu of Eqs. 5-8 for a user's Burgers set
@@ -188,3 +191,38 @@ def burgers_check(test, sets: dict, contacts: dict) -> dict:
             "burgers_share": test.burgers_share,
         }
     return out
+
+
+def fastest_burgers_time_s(contacts: dict) -> float | None:
+    """The shortest relaxation time (lab time, s) of the Burgers contacts in job ``contacts``; None without.
+
+    The fast root of each element (normal and tangential), :func:`~pavedem.yade_scripts.runtime.laws.engine.
+    fast_time_constant`; the contacts' own ``time_scale`` divides the viscosities, so it divides the time too.
+    """
+    from pavedem.yade_scripts.runtime.laws.engine import fast_time_constant
+
+    taus = []
+    for entries in contacts["pairs"].values():
+        for m in (e["model"] for e in entries if e["model"]["kind"] == "burgers"):
+            for keys in (("km_n_m", "cm_ns_m", "kk_n_m", "ck_ns_m"), ("kms_n_m", "cms_ns_m", "kks_n_m", "cks_ns_m")):
+                values = [float(m.get(k) or 0.0) for k in keys]
+                if all(v > 0 for v in values):
+                    taus.append(float(fast_time_constant(*values)))
+    return min(taus) / float(contacts.get("time_scale", 1.0)) if taus else None
+
+
+def passes_per_cycle(test, contacts: dict, frequency_hz: float) -> float | None:
+    """Contact-law passes per cycle at ``frequency_hz``: ``test.law_passes_per_cycle``, or more where the
+    Burgers contacts relax faster than a pass: ``1 / (f * viscous_step_max * tau_fast)`` (lab time).
+
+    The pass updates the viscous displacements once per interval h, first-order accurate in h / tau_fast:
+    a lab-fitted mastic (tau_fast 12.5 ms) at 1 Hz and 20 passes a cycle (h / tau = 4) gave a single element
+    |E*| 29 % below its closed form, 6 % at 5 Hz; h / tau <= 0.15 keeps it within about 1 % (the element
+    under the pass scheme against its closed form, ``tests/test_yi2021_passes.py``). None: the job's
+    adaptive interval (``law_passes_per_cycle = None``).
+    """
+    base = test.law_passes_per_cycle
+    tau = fastest_burgers_time_s(contacts)
+    if base is None or test.viscous_step_max is None or tau is None:
+        return base
+    return float(max(base, math.ceil(1.0 / (frequency_hz * test.viscous_step_max * tau))))

@@ -120,6 +120,10 @@ class LawExtension:
         self.full_every, self.lazy_ratio = max(1, int(full_every)), float(lazy_ratio)
         self.full_pass = True
         self.burgers_last_s = 0.0
+        # the longest viscous step taken over the fastest Burgers time constant (the accuracy target is
+        # visc_eps; a time-scaling factor far beyond the studies' divides the viscosities until even one
+        # DEM step exceeds it, and the explicit Maxwell update goes unstable past 2 tau_M / h)
+        self.viscous_step_over_tau_max = 0.0
         self.name = name
         self.groups = {"linear": LinearGroup(), "pbond": PBondGroup(), "burgers": BurgersGroup()}
         self.ignored: list = []  # interactions of pairs without a law (never touched)
@@ -319,6 +323,7 @@ class LawExtension:
             if h_b > 0 and due:
                 self.groups["burgers"].update(h_b, self)
                 self.burgers_last_s = now
+                self.viscous_step_over_tau_max = max(self.viscous_step_over_tau_max, h_b / self.tau_min_s())
         self.last_time_s = now
         self.n_passes += 1
         self.pass_wall_s += time.perf_counter() - t0
@@ -490,6 +495,9 @@ class LawExtension:
             "ignored": len(self.ignored),
             "viscous_work_j": self.dissipated_j,
             "breakage": self.breakage_counts(),
+            # None when no Burgers contact was ever updated; above visc_eps: viscous steps coarser than asked
+            "visc_eps": self.visc_eps,
+            "viscous_step_over_tau_max": self.viscous_step_over_tau_max or None,
         }
 
     # -- checkpoints ----------------------------------------------------------------------
@@ -505,6 +513,7 @@ class LawExtension:
                 "n_passes": self.n_passes,
                 "last_time_s": self.last_time_s,
                 "burgers_last_s": self.burgers_last_s,
+                "viscous_step_over_tau_max": self.viscous_step_over_tau_max,
             },
             "k_history": list(self.k_history),
             "rng": self.rng.bit_generator.state,
@@ -525,6 +534,7 @@ class LawExtension:
         self.k, self.n_bonds_initial = int(sc["k"]), int(sc["n_bonds_initial"])
         self.dissipated_j, self.n_passes, self.last_time_s = sc["dissipated_j"], sc["n_passes"], sc["last_time_s"]
         self.burgers_last_s = sc["burgers_last_s"]
+        self.viscous_step_over_tau_max = sc.get("viscous_step_over_tau_max", 0.0)  # checkpoints before 2026-12-24
         self.k_history = list(st["k_history"])
         self.rng.bit_generator.state = st["rng"]
         self._expose()
