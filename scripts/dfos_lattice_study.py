@@ -381,7 +381,8 @@ def composition(bodies_npz: Path) -> dict:
     both_agg = (phase[i] == _AGGREGATE) & (phase[j] == _AGGREGATE)
     kinds = {
         "mortar_mortar": (phase[i] == _MORTAR) & (phase[j] == _MORTAR),
-        "aggregate_mortar": phase[i] != phase[j],
+        "aggregate_mortar": ((phase[i] == _AGGREGATE) & (phase[j] == _MORTAR))
+        | ((phase[i] == _MORTAR) & (phase[j] == _AGGREGATE)),
         "interior": both_agg & (agg[i] == agg[j]),
         "two_aggregates": both_agg & (agg[i] != agg[j]),
     }

@@ -273,3 +273,28 @@ def test_study_writes_figures_tables_and_report(tiny_study):
     y = [math.log(p["peak_stress_pa"]) for p in per_rate]
     assert fit["exponent"] == pytest.approx((y[0] - y[1]) / (x[0] - x[1]), rel=1e-9)
     assert summary["particles"] > 20
+
+
+def test_a_rate_whose_scaled_viscosities_outrun_the_time_step_is_flagged(tiny_specimen, tmp_path):
+    """At 1e-6 1/s the viscosity scaling divides the Burgers viscosities by F = 1e6: one DEM step is then
+    dt F / tau_fast of the fastest relaxation time, beyond visc_eps; the report says so, and not at 0.005."""
+    from pavedem.yade_scripts.runtime.laws.engine import fast_time_constant
+
+    case, _ = tiny_specimen
+    case = case.model_copy(update={"seed": 3, "test": dict(case.test, rates_1_s=[0.005, 1e-6])})
+    maker = CaiCsr(case=case, progress=False)
+    run = new_run("cai2013-csr", case.name, {"kind": "cai2013-csr"}, case.seed, root=tmp_path)
+    summary = maker.make(run)
+    test = maker.validate()
+    model = next(
+        e["model"] for e in case.contacts.to_job()["pairs"]["aggregate-aggregate"] if e["model"]["kind"] == "burgers"
+    )
+    tau_s = fast_time_constant(model["km_n_m"], model["cm_ns_m"], model["kk_n_m"], model["ck_ns_m"])
+    rates = {p["rate_1_s"]: p for p in summary["by_strength"]["normal"]["per_rate"]}
+    for rate, p in rates.items():
+        step = json.loads((run.path / f"seed-3/normal/rate-{rate:g}/summary.json").read_text())
+        assert p["dt_over_tau_max"] == pytest.approx(step["dt_s"] * time_factor(test, rate) / tau_s, rel=1e-6)
+        assert p["viscous_step_over_tau_max"] >= p["dt_over_tau_max"]
+    assert rates[0.005]["viscous_step_over_tau_max"] <= 1.5 * test.visc_eps  # the adaptive interval's reach
+    assert summary["viscous_step_not_met_at_1_s"] == [1e-6]
+    assert "NOT met at 1e-06 1/s" in (run.path / "report.md").read_text()

@@ -30,3 +30,17 @@ def test_a_given_directory_is_kept(tmp_path):
         d.mkdir()
         (d / "engine.log").write_text("x")
     assert (tmp_path / "keep" / "engine.log").read_text() == "x"
+
+
+def test_a_temporary_directory_is_kept_when_the_engine_failed(tmp_path, monkeypatch):
+    # the error message names the directory ("(run directory ...)"): its engine log must still be there
+    from pavedem.errors import RunFailedError
+
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    with pytest.raises(RunFailedError), scratch_dir(None, "pavedem-test-") as d:
+        (d / "engine.log").write_text("Segmentation fault")
+        raise RunFailedError("YADE failed", run_dir=d)
+    assert (d / "engine.log").read_text() == "Segmentation fault"

@@ -85,3 +85,17 @@ def test_the_engines_burgers_element_needs_the_passes_the_rule_gives(tmp_path):
     # first-order error ~0.065 h / tau for this element: about -26 % at h / tau = 4, about -1 % at 0.15
     assert coarse < -0.15, coarse
     assert abs(fine) < 0.015, (n, fine)
+
+
+def test_a_run_made_before_the_rule_resumes_with_its_former_passes():
+    from pavedem.config import load_case
+    from pavedem.workflows.yi2021 import Yi2021DynamicModulus
+
+    case = load_case("yi2021-dynmod", preset="quick")
+    today = Yi2021DynamicModulus(case=case, ageing=("none",), frequencies_hz=(1.0,))
+    stored = today.inputs()
+    assert stored["viscous_step_max"] == DynamicModulusTest().viscous_step_max
+    assert Yi2021DynamicModulus.from_inputs(case, stored).validate().viscous_step_max == stored["viscous_step_max"]
+    # inputs.json of 2026-12-23 had no such key: its steps' parameters (20 passes a cycle) must not change
+    older = {k: v for k, v in stored.items() if k != "viscous_step_max"}
+    assert Yi2021DynamicModulus.from_inputs(case, older).validate().viscous_step_max is None

@@ -183,10 +183,10 @@ def _viscous_step_md(summary: dict, visc_eps: float) -> str:
         for p in entry["per_rate"]
         if p.get("viscous_step_over_tau_max") is not None
     ]
-    text = f"viscous step asked <= {visc_eps:g} of the fastest Burgers time constant"
+    text = f"viscous step asked <= {visc_eps:g} of the fastest Burgers time constant (`test.visc_eps`)"
     if not taken:
         return text + " (the longest step taken was not recorded by these runs)."
-    return text + f"; the longest taken: {max(taken):.3g} of it."
+    return text + f"; the longest taken: {max(taken):.3g} of it (the adaptive interval may reach 1.5x when it doubles)."
 
 
 def _viscous_warning(summary: dict, visc_eps: float) -> str:
@@ -194,10 +194,11 @@ def _viscous_warning(summary: dict, visc_eps: float) -> str:
     if not over:
         return ""
     return (
-        f" The viscous step limit ({visc_eps:g} of the fastest Burgers time constant) is NOT met at "
-        f"{', '.join(f'{r:g}' for r in over)} 1/s: the time-scaling factor divided the viscosities until a "
-        "single DEM step exceeds it (the explicit Maxwell update turns unstable past 2 tau_M per step); "
-        "those peaks are not the model's at that rate."
+        f" The viscous step limit (`test.visc_eps` = {visc_eps:g} of the fastest Burgers time constant) is NOT "
+        f"met at {', '.join(f'{r:g}' for r in over)} 1/s: the time-scaling factor F divided the viscosities until "
+        "a single DEM step exceeds it (the explicit Maxwell update turns unstable for steps over 2 tau_M); "
+        "those peaks are not the model's at that rate. A smaller F (`test.speed_factor`, "
+        "`test.reference_rate_1_s`) or a higher rate meets it."
     )
 
 

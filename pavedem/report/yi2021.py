@@ -149,15 +149,17 @@ def _report_md(maker, summary) -> str:
             + ", ".join(f"{p['ageing']} {p['frequency_hz']:g} Hz" for p in dynamic)
             + ". Inertia enters these moduli and phase angles: lower `test.simulated_frequency_hz`.",
         ]
-    coarse = [p for p in pts if (p.get("viscous_step_over_tau_max") or 0.0) > 1.0]
+    limit = summary.get("viscous_step_max") or 1.0  # without the rule: the pass no longer than the relaxation
+    coarse = [p for p in pts if (p.get("viscous_step_over_tau_max") or 0.0) > limit * (1 + 1e-6)]
     if coarse:
         lines += [
             "",
-            "**Viscous step longer than the fastest Burgers time constant** (h / tau up to "
-            f"{max(p['viscous_step_over_tau_max'] for p in coarse):.3g}): "
+            f"**Viscous step over the Burgers contacts' fastest relaxation time above {limit:g}** "
+            f"(`test.viscous_step_max`; up to {max(p['viscous_step_over_tau_max'] for p in coarse):.3g}): "
             + ", ".join(f"{p['ageing']} {p['frequency_hz']:g} Hz" for p in coarse)
-            + ". The scaling S divided the viscosities until the explicit update no longer follows the "
-            "relaxation (the Maxwell update is unstable past 2 tau_M per step): these points are not the model's.",
+            + ". The pass is first-order accurate in it (h / tau = 4 read a Burgers element's |E*| 29 % low): "
+            "where every step is already a pass, more steps per cycle (a lower `test.simulated_frequency_hz`) "
+            "meet it; with `test.law_pass_interval` set, a smaller interval.",
         ]
     taken = [p["viscous_step_over_tau_max"] for p in pts if p.get("viscous_step_over_tau_max") is not None]
     if taken:

@@ -296,8 +296,10 @@ class CaiCsr:
             "bonds": int(summ.get("n_bonds", 0)),
             "particle_contacts_at_build": summ.get("n_particle_contacts"),
             "radial_method_version": int(summ.get("radial_strain_method_version", 1)),
-            # the longest viscous step over the fastest Burgers time constant (None: run before 2026-12-24)
+            # the longest viscous step, and one DEM step, over the fastest Burgers time constant (None: not
+            # recorded, a run before 2026-12-24)
             "viscous_step_over_tau_max": (summ.get("laws") or {}).get("viscous_step_over_tau_max"),
+            "dt_over_tau_max": (summ.get("laws") or {}).get("dt_over_tau_max"),
             "out": out,
         }
 
@@ -309,13 +311,14 @@ def _sample_sd(values) -> float | None:
 
 
 def viscous_step_not_met(summary: dict, visc_eps: float) -> list:
-    """The rates whose longest viscous step exceeded ``visc_eps`` of the fastest Burgers time constant."""
+    """The rates at which even one DEM step exceeded ``visc_eps`` of the fastest Burgers time constant:
+    no pass interval could meet the limit there (the adaptive one keeps the others within 1.5x of it)."""
     return sorted(
         {
             p["rate_1_s"]
             for entry in summary["by_strength"].values()
             for p in entry["per_rate"]
-            if (p.get("viscous_step_over_tau_max") or 0.0) > visc_eps * (1 + 1e-9)
+            if (p.get("dt_over_tau_max") or 0.0) > visc_eps
         }
     )
 
@@ -351,6 +354,7 @@ def summarise(case, test: CsrTest, specimens: list, results: list, wall_s: float
                     "viscous_step_over_tau_max": _max_or_none(
                         r.get("viscous_step_over_tau_max") for r in rows if r["rate_1_s"] == rate
                     ),
+                    "dt_over_tau_max": _max_or_none(r.get("dt_over_tau_max") for r in rows if r["rate_1_s"] == rate),
                 }
             )
         fit = power_law_fit(

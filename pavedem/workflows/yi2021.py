@@ -219,6 +219,8 @@ class Yi2021DynamicModulus:
     progress: bool = True
     name: str = "yi2021-dynmod"
     timeout_s: float = STEP_TIME_LIMIT_S
+    # a run made before test.viscous_step_max (2026-12-24) resumes with its passes: law_passes_per_cycle alone
+    former_passes: bool = False
 
     # -- the study's command line and run directory (pavedem.workflows.registry) ----------
     @staticmethod
@@ -266,6 +268,7 @@ class Yi2021DynamicModulus:
             "frequencies_hz": list(test.frequencies_hz),
             "burgers_macro": self.burgers_macro,
             "burgers_label": self.burgers_label,
+            "viscous_step_max": test.viscous_step_max,
         }
 
     def execution(self) -> dict:
@@ -281,6 +284,7 @@ class Yi2021DynamicModulus:
             burgers_label=inputs.get("burgers_label"),
             progress=progress,
             timeout_s=(execution or {}).get("timeout_s") or STEP_TIME_LIMIT_S,
+            former_passes="viscous_step_max" not in inputs,
         )
 
     @staticmethod
@@ -309,6 +313,8 @@ class Yi2021DynamicModulus:
             if repeated_tags(freqs, lambda f: f"{f:g}"):
                 raise InputError("--frequencies", freqs, "distinct frequencies to 6 digits (each given once)")
             over["frequencies_hz"] = freqs
+        if self.former_passes:
+            over["viscous_step_max"] = None
         test = dynmod_test(self.case, over)
         self.burgers_sets(test)  # a bad Burgers set stops here
         return test

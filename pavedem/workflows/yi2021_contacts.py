@@ -201,13 +201,21 @@ def fastest_burgers_time_s(contacts: dict) -> float | None:
     """
     from pavedem.yade_scripts.runtime.laws.engine import fast_time_constant
 
+    normal = ("km_n_m", "cm_ns_m", "kk_n_m", "ck_ns_m")
+    tangential = ("kms_n_m", "cms_ns_m", "kks_n_m", "cks_ns_m")
     taus = []
     for entries in contacts["pairs"].values():
         for m in (e["model"] for e in entries if e["model"]["kind"] == "burgers"):
-            for keys in (("km_n_m", "cm_ns_m", "kk_n_m", "ck_ns_m"), ("kms_n_m", "cms_ns_m", "kks_n_m", "cks_ns_m")):
-                values = [float(m.get(k) or 0.0) for k in keys]
-                if all(v > 0 for v in values):
-                    taus.append(float(fast_time_constant(*values)))
+            values = [float(m.get(k) or 0.0) for k in normal]
+            if not all(v > 0 for v in values):
+                continue
+            taus.append(float(fast_time_constant(*values)))
+            # a tangential value left out is the normal one over ns_ratio, as the engine fills it
+            # (runtime/laws/models.py): the ratio leaves the time constant alone
+            ratio = float(m.get("ns_ratio") or 1.0)
+            shear = [float(m.get(k) or v / ratio) for k, v in zip(tangential, values)]
+            if all(v > 0 for v in shear):
+                taus.append(float(fast_time_constant(*shear)))
     return min(taus) / float(contacts.get("time_scale", 1.0)) if taus else None
 
 
@@ -222,7 +230,9 @@ def passes_per_cycle(test, contacts: dict, frequency_hz: float) -> float | None:
     adaptive interval (``law_passes_per_cycle = None``).
     """
     base = test.law_passes_per_cycle
+    if base is None or test.law_pass_interval is not None or test.viscous_step_max is None:
+        return base  # the adaptive interval, a fixed one in steps (the job then ignores the passes), or off
     tau = fastest_burgers_time_s(contacts)
-    if base is None or test.viscous_step_max is None or tau is None:
+    if tau is None:
         return base
     return float(max(base, math.ceil(1.0 / (frequency_hz * test.viscous_step_max * tau))))

@@ -82,7 +82,7 @@ def run_bench(quick: bool = False, run_dir=None) -> dict:
         "pass_ms": ext["pass_ms"],
         "targets": {"b_over_a_max": TARGET_B_OVER_A, "c_over_b_min": TARGET_C_OVER_B},
         "meets_targets": bool(b / a <= TARGET_B_OVER_A and c / b >= TARGET_C_OVER_B),
-        "run_dir": str(run_dir),
+        "run_dir": str(run_dir) if run_dir.exists() else None,  # None: a temporary directory, removed
     }
     result["text"] = "\n".join(
         [

@@ -35,6 +35,11 @@ def fast_time_constant(km, cm, kk, ck):
     return 2.0 * p2 / (p1 + np.sqrt(p1 * p1 - 4.0 * p2))
 
 
+def _known(ratio: float):
+    """A recorded step ratio for the summary and checkpoints: None when unknown (NaN) or never measured (0)."""
+    return None if ratio != ratio or ratio == 0.0 else float(ratio)
+
+
 class ContactBlowUpError(RuntimeError):
     """A contact force became non-finite or exceeded the sane bound."""
 
@@ -120,10 +125,12 @@ class LawExtension:
         self.full_every, self.lazy_ratio = max(1, int(full_every)), float(lazy_ratio)
         self.full_pass = True
         self.burgers_last_s = 0.0
-        # the longest viscous step taken over the fastest Burgers time constant (the accuracy target is
-        # visc_eps; a time-scaling factor far beyond the studies' divides the viscosities until even one
-        # DEM step exceeds it, and the explicit Maxwell update goes unstable past 2 tau_M / h)
+        # the longest viscous step taken over the fastest Burgers time constant (asked: visc_eps; the adaptive
+        # interval can reach 1.5x it when k doubles), and one DEM step over it: above visc_eps no interval can
+        # meet it (a time-scaling factor far beyond the studies' divided the viscosities; the explicit Maxwell
+        # update is unstable for h > 2 tau_M). NaN: not known for the whole run (resumed from an older checkpoint)
         self.viscous_step_over_tau_max = 0.0
+        self.dt_over_tau_max = 0.0
         self.name = name
         self.groups = {"linear": LinearGroup(), "pbond": PBondGroup(), "burgers": BurgersGroup()}
         self.ignored: list = []  # interactions of pairs without a law (never touched)
@@ -323,7 +330,9 @@ class LawExtension:
             if h_b > 0 and due:
                 self.groups["burgers"].update(h_b, self)
                 self.burgers_last_s = now
-                self.viscous_step_over_tau_max = max(self.viscous_step_over_tau_max, h_b / self.tau_min_s())
+                tau = self.tau_min_s()
+                self.viscous_step_over_tau_max = max(self.viscous_step_over_tau_max, h_b / tau)  # NaN stays
+                self.dt_over_tau_max = max(self.dt_over_tau_max, O.dt / tau)
         self.last_time_s = now
         self.n_passes += 1
         self.pass_wall_s += time.perf_counter() - t0
@@ -497,7 +506,8 @@ class LawExtension:
             "breakage": self.breakage_counts(),
             # None when no Burgers contact was ever updated; above visc_eps: viscous steps coarser than asked
             "visc_eps": self.visc_eps,
-            "viscous_step_over_tau_max": self.viscous_step_over_tau_max or None,
+            "viscous_step_over_tau_max": _known(self.viscous_step_over_tau_max),
+            "dt_over_tau_max": _known(self.dt_over_tau_max),
         }
 
     # -- checkpoints ----------------------------------------------------------------------
@@ -513,7 +523,11 @@ class LawExtension:
                 "n_passes": self.n_passes,
                 "last_time_s": self.last_time_s,
                 "burgers_last_s": self.burgers_last_s,
-                "viscous_step_over_tau_max": self.viscous_step_over_tau_max,
+                # 0.0: none measured yet; None (NaN here): unknown since an older checkpoint
+                "viscous_step_over_tau_max": None
+                if math.isnan(self.viscous_step_over_tau_max)
+                else self.viscous_step_over_tau_max,
+                "dt_over_tau_max": None if math.isnan(self.dt_over_tau_max) else self.dt_over_tau_max,
             },
             "k_history": list(self.k_history),
             "rng": self.rng.bit_generator.state,
@@ -534,7 +548,8 @@ class LawExtension:
         self.k, self.n_bonds_initial = int(sc["k"]), int(sc["n_bonds_initial"])
         self.dissipated_j, self.n_passes, self.last_time_s = sc["dissipated_j"], sc["n_passes"], sc["last_time_s"]
         self.burgers_last_s = sc["burgers_last_s"]
-        self.viscous_step_over_tau_max = sc.get("viscous_step_over_tau_max", 0.0)  # checkpoints before 2026-12-24
+        for key in ("viscous_step_over_tau_max", "dt_over_tau_max"):  # None: not recorded (older checkpoint)
+            setattr(self, key, math.nan if sc.get(key) is None else float(sc[key]))
         self.k_history = list(st["k_history"])
         self.rng.bit_generator.state = st["rng"]
         self._expose()
