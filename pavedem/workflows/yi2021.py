@@ -156,6 +156,10 @@ def dynmod_test(case, overrides: dict | None = None) -> DynamicModulusTest:
 def dynmod_params(case, test: DynamicModulusTest, specimen_npz, contacts: dict, frequency_hz: float) -> dict:
     """Parameters of the YADE job ``dynamic_modulus`` for one frequency."""
     mould = case.specimen.mould
+    passes = passes_per_cycle(test, contacts, frequency_hz)
+    # raised for fast Burgers contacts: the bonds' split keeps law_passes_per_cycle (key absent otherwise,
+    # so that a run's steps keep the parameters they ran with)
+    bonds = {"bond_passes_per_cycle": test.law_passes_per_cycle} if passes != test.law_passes_per_cycle else {}
     return {
         "specimen_file": str(Path(specimen_npz).resolve()),
         "contacts": contacts,
@@ -169,7 +173,8 @@ def dynmod_params(case, test: DynamicModulusTest, specimen_npz, contacts: dict, 
             "seating_cycles": test.seating_cycles,
             "peak_strain": test.peak_strain,
             "samples_per_cycle": test.samples_per_cycle,
-            "law_passes_per_cycle": passes_per_cycle(test, contacts, frequency_hz),
+            "law_passes_per_cycle": passes,
+            **bonds,
         },
         "damping": test.damping,
         "timestep_safety": test.timestep_safety,

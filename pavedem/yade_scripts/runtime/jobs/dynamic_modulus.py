@@ -219,6 +219,11 @@ def _extension(ctx, p, k=None):
         clumps=agg,
         k=k or p.get("law_pass_interval"),
     )
+    # passes raised for fast Burgers contacts (the driver's test.viscous_step_max): the bonds' split keeps
+    # its own passes per cycle (set here, so that a resumed job has it too)
+    per_cycle, bond_per_cycle = (p["loading"].get(key) for key in ("law_passes_per_cycle", "bond_passes_per_cycle"))
+    if per_cycle and bond_per_cycle and not p.get("law_pass_interval"):
+        ext.pbond_every = max(1, round(float(per_cycle) / float(bond_per_cycle)))
     state.register("laws", ext)
     return ext
 

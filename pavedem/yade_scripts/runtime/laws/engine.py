@@ -139,6 +139,10 @@ class LawExtension:
         self.n_bonds_initial = 0
         self.dissipated_j = 0.0
         self.n_passes = 0
+        # the parallel bonds' split (its compression/tension switch, slider) every this many passes: the
+        # dynamic modulus job passes more often for fast Burgers contacts, while bond passes that frequent
+        # made its top force noisy (15-22 % fit residual); 1: every pass (set by the job, not a checkpoint)
+        self.pbond_every = 1
         self.pass_wall_s = 0.0
         self.last_time_s = 0.0
         self.k_history: list = []
@@ -316,13 +320,17 @@ class LawExtension:
         h_s = now - self.last_time_s
         self.iter = int(O.iter)
         self._k_limit = math.inf
+        # the bonds' cadences count their own passes (every pass when pbond_every = 1)
+        bond_pass = self.n_passes % self.pbond_every == 0
+        count = self.n_passes // self.pbond_every if bond_pass else self.n_passes
         # stored vectors follow the contact's rotation every ``rotation_every`` passes
-        self.read_normals = self.track_rotation and self.n_passes % self.rotation_every == 0
-        self.full_pass = self.n_passes < 2 or self.n_passes % self.full_every == 0
+        self.read_normals = self.track_rotation and count % self.rotation_every == 0
+        self.full_pass = count < 2 or count % self.full_every == 0
         self._drop_dead()
         self._adopt_new()
+        if h_s > 0 and bond_pass:
+            self.groups["pbond"].update(h_s, self)  # (h_s is not used by the bond update)
         if h_s > 0:
-            self.groups["pbond"].update(h_s, self)
             # Burgers: every pass at a fixed k; adaptive: only when the next pass would take the
             # viscous step beyond visc_eps tau_min
             h_b = now - self.burgers_last_s
