@@ -159,6 +159,11 @@ def test_tiny_end_to_end_rises_with_a_lab_fitted_burgers_mastic(tmp_path, capsys
         # cycle gave h / tau = 4 at 1 Hz, and its element's |E*| 29 % low: tests/test_yi2021_passes.py)
         assert 0 < p["viscous_step_over_tau_max"] <= maker.validate().viscous_step_max * (1 + 1e-6)
     assert pts[1.0]["law_passes_per_cycle"] > pts[10.0]["law_passes_per_cycle"] > 20
+    # ... while the parallel bonds' split keeps 20 a cycle (every pass a bond pass made the top force noisy)
+    for f_hz, name in ((1.0, "1hz"), (10.0, "10hz")):
+        laws = json.loads((run.path / "none" / name / "summary.json").read_text())["laws"]
+        every = round(pts[f_hz]["law_passes_per_cycle"] / 20)
+        assert laws["pbond_every"] == every and laws["n_bond_passes"] == pytest.approx(laws["n_passes"] / every, abs=1)
     check = summary["burgers"]["none"]
     assert check["contact_rise_ratio"] == pytest.approx(7728 / 3942, rel=1e-6)
     assert check["source"] == "user's fitted.csv through Eqs. 1-8" and check["burgers_share"] == 1.0

@@ -143,6 +143,7 @@ class LawExtension:
         # dynamic modulus job passes more often for fast Burgers contacts, while bond passes that frequent
         # made its top force noisy (15-22 % fit residual); 1: every pass (set by the job, not a checkpoint)
         self.pbond_every = 1
+        self.n_bond_passes = 0  # passes that ran the bonds' split
         self.pass_wall_s = 0.0
         self.last_time_s = 0.0
         self.k_history: list = []
@@ -330,6 +331,7 @@ class LawExtension:
         self._adopt_new()
         if h_s > 0 and bond_pass:
             self.groups["pbond"].update(h_s, self)  # (h_s is not used by the bond update)
+            self.n_bond_passes += 1
         if h_s > 0:
             # Burgers: every pass at a fixed k; adaptive: only when the next pass would take the
             # viscous step beyond visc_eps tau_min
@@ -507,6 +509,8 @@ class LawExtension:
             "k": self.k,
             "k_mean": float(np.mean(self.k_history)) if self.k_history else float(self.k),
             "n_passes": self.n_passes,
+            "n_bond_passes": self.n_bond_passes,
+            "pbond_every": self.pbond_every,
             "pass_wall_s": self.pass_wall_s,
             "contacts": {k: len(g) for k, g in self.groups.items()},
             "ignored": len(self.ignored),
@@ -529,6 +533,7 @@ class LawExtension:
                 "n_bonds_initial": self.n_bonds_initial,
                 "dissipated_j": self.dissipated_j,
                 "n_passes": self.n_passes,
+                "n_bond_passes": self.n_bond_passes,
                 "last_time_s": self.last_time_s,
                 "burgers_last_s": self.burgers_last_s,
                 # 0.0: none measured yet; None (NaN here): unknown since an older checkpoint
@@ -555,6 +560,7 @@ class LawExtension:
         sc = st["scalars"]
         self.k, self.n_bonds_initial = int(sc["k"]), int(sc["n_bonds_initial"])
         self.dissipated_j, self.n_passes, self.last_time_s = sc["dissipated_j"], sc["n_passes"], sc["last_time_s"]
+        self.n_bond_passes = sc.get("n_bond_passes", self.n_passes)  # before 2026-12-25 every pass was one
         self.burgers_last_s = sc["burgers_last_s"]
         for key in ("viscous_step_over_tau_max", "dt_over_tau_max"):  # None: not recorded (older checkpoint)
             setattr(self, key, math.nan if sc.get(key) is None else float(sc[key]))
