@@ -121,7 +121,7 @@ class LawExtension:
         self.force_bound_n = float(force_bound_n)
         self.track_rotation = bool(track_rotation)
         self.rotation_every = max(1, int(rotation_every))
-        self.read_normals = False
+        self.read_normals = self.bond_read_normals = False
         self.full_every, self.lazy_ratio = max(1, int(full_every)), float(lazy_ratio)
         self.full_pass = True
         self.burgers_last_s = 0.0
@@ -321,12 +321,15 @@ class LawExtension:
         h_s = now - self.last_time_s
         self.iter = int(O.iter)
         self._k_limit = math.inf
+        if self.pbond_every > 1 and self.fixed_k is None:
+            raise ValueError("pbond_every > 1 needs a fixed pass interval k (the bond limits of k count every pass)")
         # the bonds' cadences count their own passes (every pass when pbond_every = 1)
         bond_pass = self.n_passes % self.pbond_every == 0
-        count = self.n_passes // self.pbond_every if bond_pass else self.n_passes
-        # stored vectors follow the contact's rotation every ``rotation_every`` passes
-        self.read_normals = self.track_rotation and count % self.rotation_every == 0
-        self.full_pass = count < 2 or count % self.full_every == 0
+        bond_count = self.n_passes // self.pbond_every
+        # stored vectors follow the contact's rotation every ``rotation_every`` passes (Burgers) and bond passes
+        self.read_normals = self.track_rotation and self.n_passes % self.rotation_every == 0
+        self.bond_read_normals = self.track_rotation and bond_pass and bond_count % self.rotation_every == 0
+        self.full_pass = bond_count < 2 or bond_count % self.full_every == 0
         self._drop_dead()
         self._adopt_new()
         if h_s > 0 and bond_pass:

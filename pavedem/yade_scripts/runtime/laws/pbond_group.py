@@ -124,7 +124,7 @@ class PBondGroup(_Group):
         comp = un >= 0
         # shear: share the change since the last pass by the stiffnesses YADE used, cap the linear part
         fs = read_vectors(phys, "shearForce")
-        if ext.read_normals:
+        if ext.bond_read_normals:
             normal = read_vectors(geom, "normal")
             fsl = kn_.project_tangent(self.v_fsl[live], normal)
             fsb = kn_.project_tangent(self.v_fsb[live], normal)
