@@ -73,6 +73,9 @@ def _execute_run(run_one: str, spec: RunSpec, run_dir: str, attempt: int) -> dic
     job = next((os.environ[v] for v in _JOB_ID_VARS if os.environ.get(v)), None)
     run.update(
         kind="batch-run",
+        # a status from the first write on (running / finished / failed follow): a script or the test reading
+        # the manifest between this write and the run's start found none (KeyError 'status', seen once)
+        status="created",
         name=spec.name,
         run_one=run_one,
         input_hash=spec.input_hash,
