@@ -17,7 +17,8 @@ def emit(kind: str, **fields) -> None:
     """Print one record ``@@pavedem {"kind": ..., "wall_s": ..., ...}`` and flush.
 
     Kinds: ``progress`` (stage, fraction, step, message), ``stage`` (name),
-    ``result`` (name, path), ``warning`` (message), ``error`` (reason, message),
+    ``result`` (name, path), ``stage_row`` (a finished load stage's table row, written before
+    the job's own table), ``warning`` (message), ``error`` (reason, message),
     ``done`` (the job finished).
     """
     record = {"kind": kind, "wall_s": round(time.time(), 3)}

@@ -10,6 +10,7 @@ from pavedem.yade_scripts.runtime import state
 from pavedem.yade_scripts.runtime.bending import rollers
 from pavedem.yade_scripts.runtime.bending.quasistatic import quasi_static_record
 from pavedem.yade_scripts.runtime.loop import run_steps
+from pavedem.yade_scripts.runtime.progress import emit
 from pavedem.yade_scripts.runtime.scene import bonded_engines, end_bonding
 from pavedem.yade_scripts.runtime.strain import strain_profile, zone_mean_strain
 from pavedem.yade_scripts.runtime.timestep import contact_timestep_s
@@ -320,6 +321,7 @@ def _record(ctx, p, k, loading_ids, support_ids, work_j):
         ctx.store.setdefault("dfos_profiles", []).append(eps_s.tolist())
         ctx.store["dfos_x_m"] = (x_s - mid).tolist()
     ctx.store.setdefault("stages", []).append(row)
+    emit("stage_row", **row)  # the stages.csv row now: a long run's stages can be read before it ends
     ctx.store.setdefault("profiles", []).append(profile.tolist())
     ctx.store["profile_x_m"] = (centres - mid).tolist()
 
