@@ -124,28 +124,47 @@ def collect(root: Path) -> list[dict]:
 
 
 def collect_condition_i_only(root: Path) -> list[dict]:
-    """Seeds whose Condition I finished but not yet Condition II: the beam modulus alone."""
-    from pavedem.workflows.bending import read_bending, step_beam_modulus_pa
+    """Seeds whose Condition II has not finished: Condition I's beam modulus alone.
+
+    A Condition I still running or cut off is read up to its last finished load stage from the
+    stage rows of its progress log (``read_stage_rows``); ``stages_finished`` says how far it got
+    and ``condition_I_finished`` whether it ended (a running one has no particle count yet).
+    """
+    from pavedem.workflows.bending import read_bending, read_stage_rows, step_beam_modulus_pa
+    from pavedem.yade_scripts.reader import read_json
+    from pavedem.yade_scripts.writer import JOB_NAME
 
     rows = []
     for label, (lattice, radius_m) in CONFIGS.items():
         for seed_dir in sorted((root / "dfos-4pb" / f"lattice-{label}").glob("seed-*")):
             i, ii = (seed_dir / f"span-{SPAN}" / f"condition-{c}" for c in ("I", "II"))
-            if (i / "stages.csv").is_file() and not (ii / "stages.csv").is_file():
+            if (ii / "stages.csv").is_file():
+                continue
+            finished = (i / "stages.csv").is_file()
+            if finished:
                 cond = read_bending(i)
-                rows.append(
-                    {
-                        "config": label,
-                        "lattice": lattice,
-                        "ball_radius_mm": radius_m * 1e3,
-                        "seed": int(seed_dir.name.split("-")[1]),
-                        "particles_condition_I": int(cond["summary"]["n_spheres"]),
-                        "beam_modulus_mpa_condition_I": step_beam_modulus_pa(cond) / 1e6,
-                        "load_n_condition_I": float(cond["stages"]["load_n"][-1]),
-                        "quasi_static_I": bool(np.all(cond["stages"]["quasi_static"])),
-                        "steps_condition_I": int(cond["stages"]["iter"][-1]),
-                    }
-                )
+            else:
+                stages = read_stage_rows(i)
+                if not stages:
+                    continue
+                cond = {"stages": stages, "params": read_json(i, JOB_NAME)["params"], "summary": {}}
+            st = cond["stages"]
+            rows.append(
+                {
+                    "config": label,
+                    "lattice": lattice,
+                    "ball_radius_mm": radius_m * 1e3,
+                    "seed": int(seed_dir.name.split("-")[1]),
+                    "condition_I_finished": finished,
+                    "stages_finished": len(st["load_n"]),
+                    "particles_condition_I": cond["summary"].get("n_spheres"),
+                    "beam_modulus_mpa_condition_I": step_beam_modulus_pa(cond) / 1e6,
+                    "roller_travel_mm": float(st["roller_travel_m"][-1]) * 1e3,
+                    "load_n_condition_I": float(st["load_n"][-1]),
+                    "quasi_static_I": bool(np.all(st["quasi_static"])),
+                    "steps_condition_I": int(st["iter"][-1]),
+                }
+            )
     return rows
 
 
@@ -218,7 +237,7 @@ def figure(rows: list[dict], path: Path, partial: list[dict] = ()) -> None:
                         facecolors="none",
                         edgecolors=colour,
                         s=40,
-                        label=f"{lattice}, Condition I only (II running)",
+                        label=f"{lattice}, Condition I only (II not run)",
                     )
         if key == "coefficient":
             ax.axhline(1.7699, color="k", ls="--", lw=1, label="paper, Table 9 mean at 3000 MPa")
@@ -339,10 +358,15 @@ def report(root: Path, out: Path) -> int:
     text = table_md(configs, rows)
     if partial:
         _write_csv(out / "condition_I_only.csv", partial)
-        text += "\nCondition I finished, Condition II not yet:\n\n| config | seed | balls | beam modulus I (MPa) | load I (N) |\n"
-        text += "|---|---|---|---|---|\n" + "".join(
-            f"| {r['config']} | {r['seed']} | {r['particles_condition_I']:,} | {r['beam_modulus_mpa_condition_I']:.1f} "
-            f"| {r['load_n_condition_I']:,.0f} |\n"
+        text += (
+            "\nCondition II not finished (Condition I alone; a Condition I cut off is read to its last"
+            " finished stage):\n\n| config | seed | balls | stages | travel (mm) | beam modulus I (MPa) | load I (N) |\n"
+        )
+        text += "|---|---|---|---|---|---|---|\n" + "".join(
+            f"| {r['config']} | {r['seed']} | "
+            + (f"{r['particles_condition_I']:,}" if r["particles_condition_I"] else "running")
+            + f" | {r['stages_finished']}{'' if r['condition_I_finished'] else ' (not finished)'}"
+            f" | {r['roller_travel_mm']:.2f} | {r['beam_modulus_mpa_condition_I']:.1f} | {r['load_n_condition_I']:,.0f} |\n"
             for r in partial
         )
     (out / "table.md").write_text(text)

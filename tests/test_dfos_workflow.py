@@ -55,6 +55,24 @@ def test_condition_two_reads_its_sensor_and_balances_forces(tiny_run):
     assert np.allclose(ofdr["stage_3_microstrain"], np.round(ofdr["stage_3_microstrain"]))
 
 
+def test_each_stage_row_is_in_the_progress_log_as_it_finishes(tiny_run):
+    """A long run's stages can be read before it ends (``read_stage_rows``): every row of
+    stages.csv went to progress.jsonl when its stage finished, before the job's last record."""
+    from pavedem.workflows.bending import read_stage_rows
+    from pavedem.yade_scripts.reader import read_csv, read_records
+
+    run_dir, _ = tiny_run
+    for cond in ("I", "II"):
+        step = run_dir / "seed-1" / "span-50mm" / f"condition-{cond}"
+        table, early = read_csv(step, "stages.csv"), read_stage_rows(step)
+        assert set(early) == set(table)
+        assert len(early["stage"]) == len(table["stage"]) >= 3
+        for name in ("load_n", "midspan_deflection_m", "zone_strain_reference", "iter"):
+            assert np.allclose(early[name], table[name], rtol=1e-12, atol=0), (cond, name)
+        kinds = [r["kind"] for r in read_records(step)]
+        assert kinds.index("done") > max(i for i, k in enumerate(kinds) if k == "stage_row")
+
+
 def test_resume_of_a_finished_run_skips_every_step(tiny_run, capsys):
     run_dir, _ = tiny_run
     from pavedem.runs import open_run

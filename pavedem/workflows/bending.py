@@ -23,6 +23,7 @@ __all__ = [
     "bending_params",
     "bending_step",
     "read_bending",
+    "read_stage_rows",
     "roller_friction",
     "beam_modulus_pa",
     "step_beam_modulus_pa",
@@ -197,6 +198,31 @@ def read_bending(step_dir) -> dict:
     if (step_dir / "dfos_profiles.csv").is_file():
         out["dfos_profiles"] = read_csv(step_dir, "dfos_profiles.csv")
     return out
+
+
+def read_stage_rows(step_dir) -> dict:
+    """The load stages a bending step has finished so far, from its ``stage_row`` progress records.
+
+    The job writes ``stages.csv`` only when it ends; each stage's row also goes to
+    ``progress.jsonl`` as the stage finishes, so a run cut off (or still running) can be read
+    up to its last finished stage. A resumed process may record a stage again (its checkpoint
+    came before the stage's end): the last row of each stage is kept.
+
+    Returns
+    -------
+    dict
+        Column name -> array, one entry per finished stage in stage order (empty if none):
+        the columns of ``stages.csv``.
+    """
+    rows = {}
+    for r in read_records(step_dir):
+        if r.get("kind") == "stage_row":
+            rows[int(r["stage"])] = {k: v for k, v in r.items() if k not in ("kind", "wall_s")}
+    if not rows:
+        return {}
+    ordered = [rows[k] for k in sorted(rows)]
+    # the records write NaN as null (strict JSON): back to NaN, as the table has it
+    return {name: np.array([np.nan if row.get(name) is None else row[name] for row in ordered]) for name in ordered[-1]}
 
 
 # ball phases that can touch a roller (the sensor lies inside the beam and never does)
