@@ -63,3 +63,35 @@ def test_rows_from_before_the_sensor_columns_say_how_their_sensor_ran_and_write_
         ("cubic-2.5mm", "exact", 4.0),
     ]
     assert "extra" not in again[0] and again[1]["extra"] == 7.0
+
+
+def test_a_condition_one_cut_off_is_read_to_its_last_finished_stage(tmp_path):
+    """A 1.5 mm Condition I takes hours a stage: one cut off (or still running) is reported from
+    the stage rows of its progress log, each stage once (a resumed process may repeat one), its
+    modulus from the closed form of four-point bending, delta = P a (3 L^2 - 4 a^2) / (48 E I)."""
+    import json
+
+    mod = _module()
+    step = tmp_path / "dfos-4pb" / "lattice-cubic-1.5mm" / "seed-1" / "span-100mm" / "condition-I"
+    step.mkdir(parents=True)
+    b, h, span, loading = 0.05, 0.05, 0.15, 0.05
+    params = {"beam": {"width_m": b, "height_m": h}, "rollers": {"support_span_m": span, "loading_span_m": loading}}
+    (step / "job.json").write_text(json.dumps({"params": params}))
+    a, modulus_pa = (span - loading) / 2, 80e6
+    stiffness = 48 * modulus_pa * b * h**3 / 12 / (a * (3 * span**2 - 4 * a**2))  # P / delta (N/m)
+
+    def row(stage, defl_m):
+        return {"kind": "stage_row", "wall_s": 1.0, "stage": stage, "roller_travel_m": 3e-4 * stage,
+                "load_n": stiffness * defl_m, "midspan_deflection_m": defl_m, "iter": 9000 * stage,
+                "quasi_static": True, "unbalanced_force": None}  # fmt: skip
+
+    records = [{"kind": "stage", "name": "load"}, row(1, 2e-4), row(2, 5e-4), row(2, 4e-4), {"kind": "resumed"}]
+    (step / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    (r,) = mod.collect_condition_i_only(tmp_path)
+    assert (r["config"], r["seed"], r["condition_I_finished"], r["stages_finished"]) == ("cubic-1.5mm", 1, False, 2)
+    assert abs(r["beam_modulus_mpa_condition_I"] - 80.0) < 1e-9
+    assert abs(r["load_n_condition_I"] - stiffness * 4e-4) < 1e-9 and r["steps_condition_I"] == 18000
+    assert abs(r["roller_travel_mm"] - 0.6) < 1e-12 and r["particles_condition_I"] is None
+    # no finished stage yet: nothing to report
+    (step / "progress.jsonl").write_text(json.dumps({"kind": "stage", "name": "load"}) + "\n")
+    assert mod.collect_condition_i_only(tmp_path) == []
