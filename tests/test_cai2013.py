@@ -278,7 +278,7 @@ def test_study_writes_figures_tables_and_report(tiny_study):
 def test_a_rate_whose_scaled_viscosities_outrun_the_time_step_is_flagged(tiny_specimen, tmp_path):
     """At 1e-6 1/s the viscosity scaling divides the Burgers viscosities by F = 1e6: one DEM step is then
     dt F / tau_fast of the fastest relaxation time, beyond visc_eps; the report says so, and not at 0.005."""
-    from pavedem.yade_scripts.runtime.laws.engine import fast_time_constant
+    from pavedem.yade_scripts.runtime.laws.analytic import fast_time_constant
 
     case, _ = tiny_specimen
     case = case.model_copy(update={"seed": 3, "test": dict(case.test, rates_1_s=[0.005, 1e-6])})

@@ -18,7 +18,7 @@ from pavedem.workflows.yi2021_contacts import fastest_burgers_time_s, passes_per
 from pavedem.yade_scripts import run_yade_job
 from pavedem.yade_scripts.reader import read_json
 from pavedem.yade_scripts.runtime.laws import analytic
-from pavedem.yade_scripts.runtime.laws.engine import fast_time_constant
+from pavedem.yade_scripts.runtime.laws.analytic import fast_time_constant
 from pavedem.yade_scripts.verify_laws import BURGERS, DT_S
 
 # the lab-fitted mastic of the ageing state "none" (E1, eta1, E2, eta2: Pa, Pa s), and the paper's Table 3

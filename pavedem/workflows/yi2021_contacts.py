@@ -199,7 +199,7 @@ def fastest_burgers_time_s(contacts: dict) -> float | None:
     The fast root of each element (normal and tangential), :func:`~pavedem.yade_scripts.runtime.laws.engine.
     fast_time_constant`; the contacts' own ``time_scale`` divides the viscosities, so it divides the time too.
     """
-    from pavedem.yade_scripts.runtime.laws.engine import fast_time_constant
+    from pavedem.yade_scripts.runtime.laws.analytic import fast_time_constant
 
     normal = ("km_n_m", "cm_ns_m", "kk_n_m", "ck_ns_m")
     tangential = ("kms_n_m", "cms_ns_m", "kks_n_m", "cks_ns_m")

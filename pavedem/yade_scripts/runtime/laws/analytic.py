@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["creep_compliance", "relaxation_stiffness", "complex_stiffness", "sine_response"]
+__all__ = ["creep_compliance", "relaxation_stiffness", "fast_time_constant", "complex_stiffness", "sine_response"]
 
 
 def creep_compliance(t_s, km, cm, kk, ck):
@@ -37,6 +37,18 @@ def relaxation_stiffness(t_s, km, cm, kk, ck):
     r1 = (p1 - a) / (2.0 * p2)
     r2 = (p1 + a) / (2.0 * p2)
     return ((q1 - q2 * r1) * np.exp(-r1 * t) - (q1 - q2 * r2) * np.exp(-r2 * t)) / a
+
+
+def fast_time_constant(km, cm, kk, ck):
+    """The shorter of a Burgers element's two relaxation times, ``1 / r2`` (s).
+
+    With ``p1, p2`` of :func:`relaxation_stiffness`, ``1 / r2 = 2 p2 / (p1 + sqrt(p1^2 - 4 p2))``
+    (the same root written without the cancellation of ``p1 - sqrt(...)``). It bounds the step of
+    the explicit viscous update of the law extension.
+    """
+    p1 = cm / km + cm / kk + ck / kk
+    p2 = cm * ck / (km * kk)
+    return 2.0 * p2 / (p1 + np.sqrt(p1 * p1 - 4.0 * p2))
 
 
 def complex_stiffness(omega_rad_s, km, cm, kk, ck):

@@ -11,28 +11,19 @@ import time
 import numpy as np
 
 from pavedem.yade_scripts.runtime.laws import kernels as kn_
+from pavedem.yade_scripts.runtime.laws.analytic import fast_time_constant
 from pavedem.yade_scripts.runtime.laws.assign import LawTable, pair_name
+from pavedem.yade_scripts.runtime.laws.breakage import BREAK_COLUMNS, break_row, breakage_counts
 from pavedem.yade_scripts.runtime.laws.burgers_group import BurgersGroup
 from pavedem.yade_scripts.runtime.laws.groups import LinearGroup, _lookup
 from pavedem.yade_scripts.runtime.laws.models import BurgersModel, LinearModel, ParallelBondModel
 from pavedem.yade_scripts.runtime.laws.pbond_group import PBondGroup
 
-__all__ = ["LawExtension", "ContactBlowUpError", "BREAK_COLUMNS", "fast_time_constant", "DEFAULT_VISC_EPS"]
+__all__ = ["LawExtension", "ContactBlowUpError", "DEFAULT_VISC_EPS"]
 
 # the viscous step limit h <= visc_eps * tau_min of the adaptive pass interval; the one copy of its
 # default (the cai2013 `[test]` model, pavedem.workflows.cai2013.CsrTest, reads it from here)
 DEFAULT_VISC_EPS = 2e-3
-
-BREAK_COLUMNS = ["time_s", "iter", "id1", "id2", "mode", "model", "x_m", "y_m", "z_m"]
-_MODE_NAME = {kn_.FAILED_TENSION: "tension", kn_.FAILED_SHEAR: "shear"}
-_KIND_CODE = {"linear": 0, "pbond": 1, "burgers": 2}
-
-
-def fast_time_constant(km, cm, kk, ck):
-    """``1 / r2``, the shorter of the two relaxation times of a Burgers element (s)."""
-    p1 = cm / km + cm / kk + ck / kk
-    p2 = cm * ck / (km * kk)
-    return 2.0 * p2 / (p1 + np.sqrt(p1 * p1 - 4.0 * p2))
 
 
 def _known(ratio: float):
@@ -403,26 +394,23 @@ class LawExtension:
         self._k_limit = min(self._k_limit, k)
 
     def record_break(self, group, i: int, code: int) -> None:
+        """Log the failure of ``group``'s contact ``i`` (mode ``code``) where and when it happened."""
         from yade import O
 
         a, b = int(group.id1[i]), int(group.id2[i])
-        pa, pb = O.bodies[a].state.pos, O.bodies[b].state.pos
-        if self.phases[a] == "wall":
-            pa = pb
-        if self.phases[b] == "wall":
-            pb = pa
         self.breaks.append(
-            [
-                float(O.time),
-                int(O.iter),
+            break_row(
+                O.time,
+                O.iter,
                 a,
                 b,
                 code,
-                _KIND_CODE[group.kind],
-                0.5 * (pa[0] + pb[0]),
-                0.5 * (pa[1] + pb[1]),
-                0.5 * (pa[2] + pb[2]),
-            ]
+                group.kind,
+                O.bodies[a].state.pos,
+                O.bodies[b].state.pos,
+                self.phases[a] == "wall",
+                self.phases[b] == "wall",
+            )  # fmt: skip
         )
 
     def guard(self, group, idx: np.ndarray, fn: np.ndarray, fs: np.ndarray) -> None:
@@ -489,19 +477,7 @@ class LawExtension:
     # -- results --------------------------------------------------------------------------
     def breakage_counts(self) -> dict:
         """Numbers of bond failures by mode, and as percentages of the initial bonds."""
-        modes = [int(b[4]) for b in self.breaks]
-        n_t = modes.count(kn_.FAILED_TENSION)
-        n_s = modes.count(kn_.FAILED_SHEAR)
-        base = max(self.n_bonds_initial, 1)
-        return {
-            "bonds_initial": self.n_bonds_initial,
-            "normal": n_t,
-            "shear": n_s,
-            "total": n_t + n_s,
-            "normal_pct": 100.0 * n_t / base,
-            "shear_pct": 100.0 * n_s / base,
-            "total_pct": 100.0 * (n_t + n_s) / base,
-        }
+        return breakage_counts(self.breaks, self.n_bonds_initial)
 
     def write_breakage(self, ctx, name: str = "bond_breakage.csv") -> None:
         """Write every bond failure (time, ids, mode 2 = tension / 3 = shear, model, place) as CSV."""
