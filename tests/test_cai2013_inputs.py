@@ -10,7 +10,7 @@ from pavedem.cli import main
 from pavedem.config import load_case
 from pavedem.report.cai2013 import strain_levels
 from pavedem.workflows.cai2013 import csr_params, csr_test, time_factor
-from pavedem.yade_scripts.runtime.jobs.uniaxial_csr import lateral_extent_m
+from pavedem.yade_scripts.runtime.compression.lateral import lateral_extent_m
 
 
 @pytest.mark.parametrize(

@@ -10,6 +10,8 @@ import numpy as np
 from pavedem.yade_scripts.runtime import state
 from pavedem.yade_scripts.runtime.bending import rollers
 from pavedem.yade_scripts.runtime.bending.quasistatic import quasi_static_record
+from pavedem.yade_scripts.runtime.compression.lateral import mid_radius, particle_contacts
+from pavedem.yade_scripts.runtime.compression.preload import carry_packing_forces
 from pavedem.yade_scripts.runtime.laws import kernels as kn_
 from pavedem.yade_scripts.runtime.laws.engine import LawExtension
 from pavedem.yade_scripts.runtime.loop import run_steps
@@ -21,9 +23,7 @@ __all__ = [
     "DEFAULTS",
     "RECORD_COLUMNS",
     "BREAK_COLUMNS",
-    "lateral_extent_m",
     "CsrLaws",
-    "carry_packing_forces",
     "RADIAL_METHOD_VERSION",
 ]
 
@@ -84,34 +84,6 @@ def _merge(base: dict, over: dict) -> dict:
     for k, v in over.items():
         out[k] = _merge(base[k], v) if isinstance(v, dict) and isinstance(base.get(k), dict) else v
     return out
-
-
-def lateral_extent_m(pos_m, radius_m, z_lo_m: float, z_hi_m: float, n_sectors: int = 12, attached=None) -> tuple:
-    """Lateral radius of the specimen at mid-height from its particles' outer edges.
-
-    Method: the particles whose centres lie in ``z_lo <= z <= z_hi`` and that touch another
-    particle (``attached``; None = all) are split into ``n_sectors`` equal azimuthal sectors
-    about the band's centroid axis; in each sector the outermost edge ``max(rho_i + r_i)`` is
-    taken; the lateral radius is the median over the sectors that hold particles. Particles
-    without a contact are left out: they carry no load and, with no lateral wall and no
-    gravity, drift off at the speed they had (the packing's floaters that were never bonded),
-    so the largest ``rho + r`` of all particles grows with time whatever the specimen does.
-    Returns ``(radius_m, n_particles)``.
-    """
-    pos = np.asarray(pos_m, float)
-    r = np.asarray(radius_m, float)
-    sel = (pos[:, 2] >= z_lo_m) & (pos[:, 2] <= z_hi_m)
-    if attached is not None:
-        sel &= np.asarray(attached, bool)
-    if not np.any(sel):
-        return float("nan"), 0
-    p, rr = pos[sel], r[sel]
-    dx, dy = p[:, 0] - p[:, 0].mean(), p[:, 1] - p[:, 1].mean()
-    rho = np.hypot(dx, dy) + rr
-    sector = ((np.arctan2(dy, dx) + math.pi) / (2 * math.pi) * n_sectors).astype(int) % n_sectors
-    edge = np.full(n_sectors, -np.inf)
-    np.maximum.at(edge, sector, rho)
-    return float(np.median(edge[np.isfinite(edge)])), int(sel.sum())
 
 
 def _specimen(p):
@@ -249,7 +221,7 @@ def _build(ctx, p):
     bonded = np.bincount(g.id1[inside], minlength=n) + np.bincount(g.id2[inside], minlength=n)
     O.dt = contact_timestep_s(p["timestep_safety"])
     n_pp = sum(1 for i in O.interactions if i.isReal and i.id2 < len(ids) and i.id1 < len(ids))
-    counts = _particle_contacts(len(ids))
+    counts = particle_contacts(len(ids))
     return {
         "n_spheres": len(ids),
         "bottom_ids": bottom,
@@ -266,62 +238,6 @@ def _build(ctx, p):
         "packing_forces": carried,
         "bonded_contacts": [int(v) for v in bonded],
     }
-
-
-def carry_packing_forces(ext, radius_m, modulus_pa) -> dict:
-    """Start every particle contact at the normal force the packing left on it (paper's step 5 on step 3).
-
-    The packing's contacts are linear, ``kn = 2 E r1 r2 / (r1 + r2)`` (YADE's FrictMat law with the
-    packing's ``modulus_pa``), and its radius reduction brings their stress below 1 % of the strength. The
-    test's Burgers contacts are ``Km`` springs, tens of times stiffer: on the same overlaps they would carry
-    that many times the force, and the specimen would start loaded far above the paper's 1 % (and shed
-    contacts and bonds as it equilibrates). So each contact's Burgers offset starts at
-    ``un (1 - kn_pack / Km)``: ``Km (un - offset) = kn_pack un``, the packing's force. ``modulus_pa`` None:
-    the offsets stay 0 (the force is ``Km`` times the overlap). The platen contacts (the mould's end walls in
-    the packing, ``kn = E r`` there) start at their packing force the same way. Returns the mean normal
-    forces before and after.
-    """
-
-    g = ext.groups["burgers"]
-    if modulus_pa is None or len(g) == 0:
-        return {"carried": False}
-    r = np.asarray(radius_m, float)
-    n = len(r)
-    live = np.flatnonzero((g.id1 < n) & (g.id2 < n))
-    r1, r2 = r[g.id1[live]], r[g.id2[live]]
-    kn_pack = 2.0 * float(modulus_pa) * r1 * r2 / (r1 + r2)
-    un = np.array([g.geom[i].penetrationDepth for i in live.tolist()])
-    km = g.km[live]
-    offset = np.where(kn_pack < km, un * (1.0 - kn_pack / km), 0.0)
-    g.u_d[live] = offset
-    for j, i in enumerate(live.tolist()):
-        g.phys[i].unp = float(offset[j])
-    out = {
-        "carried": True,
-        "contacts": int(len(live)),
-        "mean_force_km_overlap_n": float(np.mean(km * un)),
-        "mean_force_start_n": float(np.mean(km * (un - offset))),
-        "mean_stiffness_ratio": float(np.mean(kn_pack / km)),
-    }
-    # the platens are the mould's end walls (sphere-wall packing contacts: kn = E r); linear, unbonded
-    lin = ext.groups["linear"]
-    walled = np.flatnonzero((lin.id1 >= n) | (lin.id2 >= n))
-    if len(walled):
-        rs = r[np.where(lin.id1[walled] < n, lin.id1[walled], lin.id2[walled])]
-        kw = float(modulus_pa) * rs
-        uw = np.array([lin.geom[i].penetrationDepth for i in walled.tolist()])
-        kn = lin.kn[walled]
-        off = np.where(kw < kn, uw * (1.0 - kw / kn), 0.0)
-        for j, i in enumerate(walled.tolist()):
-            lin.phys[i].unp = float(off[j])
-        out.update(
-            {
-                "platen_contacts": int(len(walled)),
-                "platen_mean_force_kn_overlap_n": float(np.mean(kn * uw)),
-                "platen_mean_force_start_n": float(np.mean(kn * (uw - off))),
-            }
-        )
-    return out
 
 
 def _platen_stress_pa(b) -> float:
@@ -381,30 +297,14 @@ def _geometry(b):
     return z_bot, z_top, pos, rad
 
 
-def _particle_contacts(n_particles: int) -> np.ndarray:
-    """Contacts of each ball with other balls (the platens, ids from ``n_particles`` on, not counted)."""
-    # imported here: the packing module loads scipy.spatial, and the driver imports this module for DEFAULTS
-    from pavedem.yade_scripts.runtime.specimen.packing import contact_counts
-
-    return contact_counts(list(range(n_particles)))[1]
-
-
-def _mid_radius(p, z_bot, z_top, pos, rad, counts=None):
-    """Lateral radius at mid-height from the balls touching another ball (``counts``: their contacts)."""
-    mid, h = (z_bot + z_top) / 2, (z_top - z_bot)
-    half = max(p["mid_band_fraction"] * h / 2, float(rad.max()))
-    counts = _particle_contacts(len(rad)) if counts is None else counts
-    return lateral_extent_m(pos, rad, mid - half, mid + half, p["n_sectors"], attached=counts > 0)
-
-
 def _start(ctx, p):
     """Reference state at the start of loading: height, lateral radius, time, bonds and breaks so far."""
     from yade import O
 
     b = ctx.store["stage_result:build"]
     z_bot, z_top, pos, rad = _geometry(b)
-    counts = _particle_contacts(len(rad))
-    r0, n_mid = _mid_radius(p, z_bot, z_top, pos, rad, counts)
+    counts = particle_contacts(len(rad))
+    r0, n_mid = mid_radius(p, z_bot, z_top, pos, rad, counts)
     ext = state.registered()["laws"]
     solids = float(np.sum(4.0 / 3.0 * math.pi * rad**3)) / (math.pi * b["radius_m"] ** 2 * (z_top - z_bot))
     free = np.flatnonzero(counts == 0)
@@ -436,7 +336,7 @@ def _record(ctx, p, work_j):
     f_top = rollers.force_z_n(b["top_ids"])  # particles push the top platen up
     f_bot = -rollers.force_z_n(b["bottom_ids"])  # and the bottom platen down
     eps_a = (s0["height_m"] - (z_top - z_bot)) / s0["height_m"]
-    r_now, n_mid = _mid_radius(p, z_bot, z_top, pos, rad)
+    r_now, n_mid = mid_radius(p, z_bot, z_top, pos, rad)
     eps_r = -(r_now - s0["lateral_radius_m"]) / s0["lateral_radius_m"]  # compression positive: expansion < 0
     modes = [int(row[4]) for row in ext.breaks[s0["breaks_before"] :]]
     n_t, n_s = modes.count(2), modes.count(3)
