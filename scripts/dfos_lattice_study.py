@@ -78,7 +78,7 @@ def _finished_seeds(run_dir: Path):
 
     for seed_dir in sorted(run_dir.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):
         steps = [seed_dir / f"span-{SPAN}" / f"condition-{c}" for c in ("I", "II")]
-        if all((d / "summary.json").is_file() and (d / "stages.csv").is_file() for d in steps):
+        if all(_ended(d) for d in steps):
             yield int(seed_dir.name.split("-")[1]), read_bending(steps[0]), read_bending(steps[1])
 
 
@@ -123,6 +123,11 @@ def collect(root: Path) -> list[dict]:
     return rows
 
 
+def _ended(step_dir: Path) -> bool:
+    """A bending step that wrote its results (the job writes stages.csv, then summary.json)."""
+    return (step_dir / "stages.csv").is_file() and (step_dir / "summary.json").is_file()
+
+
 def collect_condition_i_only(root: Path) -> list[dict]:
     """Seeds whose Condition II has not finished: Condition I's beam modulus alone.
 
@@ -138,9 +143,9 @@ def collect_condition_i_only(root: Path) -> list[dict]:
     for label, (lattice, radius_m) in CONFIGS.items():
         for seed_dir in sorted((root / "dfos-4pb" / f"lattice-{label}").glob("seed-*")):
             i, ii = (seed_dir / f"span-{SPAN}" / f"condition-{c}" for c in ("I", "II"))
-            if (ii / "stages.csv").is_file():
+            if _ended(ii):
                 continue
-            finished = (i / "stages.csv").is_file()
+            finished = _ended(i)
             if finished:
                 cond = read_bending(i)
             else:
@@ -156,7 +161,7 @@ def collect_condition_i_only(root: Path) -> list[dict]:
                     "ball_radius_mm": radius_m * 1e3,
                     "seed": int(seed_dir.name.split("-")[1]),
                     "condition_I_finished": finished,
-                    "stages_finished": len(st["load_n"]),
+                    "stages_finished": int(st["stage"][-1]),
                     "particles_condition_I": cond["summary"].get("n_spheres"),
                     "beam_modulus_mpa_condition_I": step_beam_modulus_pa(cond) / 1e6,
                     "roller_travel_mm": float(st["roller_travel_m"][-1]) * 1e3,
@@ -229,7 +234,11 @@ def figure(rows: list[dict], path: Path, partial: list[dict] = ()) -> None:
                 ax.fill_between(xs, [v.min() for v in vals], [v.max() for v in vals], color=colour, alpha=0.15)
         if key == "beam_modulus_mpa_condition_I" and partial:
             for lattice, colour in (("cubic", "tab:blue"), ("fcc", "tab:orange")):
-                sel = [r for r in partial if r["lattice"] == lattice and r["quasi_static_I"]]
+                # finished ones only: a Condition I cut off after its first stages has a secant modulus over
+                # smaller deflections, before most bonds break (the table lists it)
+                sel = [
+                    r for r in partial if r["lattice"] == lattice and r["quasi_static_I"] and r["condition_I_finished"]
+                ]
                 if sel:
                     ax.scatter(
                         [r["ball_radius_mm"] + shift[lattice] for r in sel],
@@ -237,7 +246,7 @@ def figure(rows: list[dict], path: Path, partial: list[dict] = ()) -> None:
                         facecolors="none",
                         edgecolors=colour,
                         s=40,
-                        label=f"{lattice}, Condition I only (II not run)",
+                        label=f"{lattice}, Condition I only (II not finished)",
                     )
         if key == "coefficient":
             ax.axhline(1.7699, color="k", ls="--", lw=1, label="paper, Table 9 mean at 3000 MPa")
@@ -364,7 +373,7 @@ def report(root: Path, out: Path) -> int:
         )
         text += "|---|---|---|---|---|---|---|\n" + "".join(
             f"| {r['config']} | {r['seed']} | "
-            + (f"{r['particles_condition_I']:,}" if r["particles_condition_I"] else "running")
+            + (f"{r['particles_condition_I']:,}" if r["particles_condition_I"] else "n/a")
             + f" | {r['stages_finished']}{'' if r['condition_I_finished'] else ' (not finished)'}"
             f" | {r['roller_travel_mm']:.2f} | {r['beam_modulus_mpa_condition_I']:.1f} | {r['load_n_condition_I']:,.0f} |\n"
             for r in partial

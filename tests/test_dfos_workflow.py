@@ -69,8 +69,12 @@ def test_each_stage_row_is_in_the_progress_log_as_it_finishes(tiny_run):
         assert len(early["stage"]) == len(table["stage"]) >= 3
         for name in ("load_n", "midspan_deflection_m", "zone_strain_reference", "iter"):
             assert np.allclose(early[name], table[name], rtol=1e-12, atol=0), (cond, name)
-        kinds = [r["kind"] for r in read_records(step)]
-        assert kinds.index("done") > max(i for i, k in enumerate(kinds) if k == "stage_row")
+        # each row went out when its stage ended: before the next stage's first progress record
+        records = read_records(step)
+        at = {int(r["stage"]): j for j, r in enumerate(records) if r["kind"] == "stage_row"}
+        for k in sorted(at)[1:]:
+            first = next(j for j, r in enumerate(records) if str(r.get("stage", "")).startswith(f"stage {k} "))
+            assert at[k - 1] < first < at[k], (cond, k)
 
 
 def test_resume_of_a_finished_run_skips_every_step(tiny_run, capsys):

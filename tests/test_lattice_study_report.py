@@ -4,6 +4,8 @@ import csv
 import importlib.util
 from pathlib import Path
 
+import numpy as np
+
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "dfos_lattice_study.py"
 
 
@@ -85,13 +87,18 @@ def test_a_condition_one_cut_off_is_read_to_its_last_finished_stage(tmp_path):
                 "load_n": stiffness * defl_m, "midspan_deflection_m": defl_m, "iter": 9000 * stage,
                 "quasi_static": True, "unbalanced_force": None}  # fmt: skip
 
-    records = [{"kind": "stage", "name": "load"}, row(1, 2e-4), row(2, 5e-4), row(2, 4e-4), {"kind": "resumed"}]
-    (step / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    # a resumed process redoes stage 2 (its checkpoint came before the stage's end); the run is still
+    # writing its last line
+    records = [{"kind": "stage", "name": "load"}, row(1, 2e-4), row(2, 5e-4), {"kind": "resumed"}, row(2, 4e-4)]
+    (step / "progress.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records) + '{"kind": "progr')
     (r,) = mod.collect_condition_i_only(tmp_path)
     assert (r["config"], r["seed"], r["condition_I_finished"], r["stages_finished"]) == ("cubic-1.5mm", 1, False, 2)
     assert abs(r["beam_modulus_mpa_condition_I"] - 80.0) < 1e-9
     assert abs(r["load_n_condition_I"] - stiffness * 4e-4) < 1e-9 and r["steps_condition_I"] == 18000
     assert abs(r["roller_travel_mm"] - 0.6) < 1e-12 and r["particles_condition_I"] is None
+    from pavedem.workflows.bending import read_stage_rows
+
+    assert np.isnan(read_stage_rows(step)["unbalanced_force"]).all()  # JSON null back to NaN, as in the table
     # no finished stage yet: nothing to report
     (step / "progress.jsonl").write_text(json.dumps({"kind": "stage", "name": "load"}) + "\n")
     assert mod.collect_condition_i_only(tmp_path) == []

@@ -215,7 +215,7 @@ def read_stage_rows(step_dir) -> dict:
         the columns of ``stages.csv``.
     """
     rows = {}
-    for r in read_records(step_dir):
+    for r in read_records(step_dir, live=True):
         if r.get("kind") == "stage_row":
             rows[int(r["stage"])] = {k: v for k, v in r.items() if k not in ("kind", "wall_s")}
     if not rows:

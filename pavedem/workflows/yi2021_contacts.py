@@ -196,7 +196,7 @@ def burgers_check(test, sets: dict, contacts: dict) -> dict:
 def fastest_burgers_time_s(contacts: dict) -> float | None:
     """The shortest relaxation time (lab time, s) of the Burgers contacts in job ``contacts``; None without.
 
-    The fast root of each element (normal and tangential), :func:`~pavedem.yade_scripts.runtime.laws.engine.
+    The fast root of each element (normal and tangential), :func:`~pavedem.yade_scripts.runtime.laws.analytic.
     fast_time_constant`; the contacts' own ``time_scale`` divides the viscosities, so it divides the time too.
     """
     from pavedem.yade_scripts.runtime.laws.analytic import fast_time_constant

@@ -50,12 +50,22 @@ def read_csv(run_dir, name: str) -> dict:
     return cols
 
 
-def read_records(run_dir) -> list:
-    """Progress records of a run (``progress.jsonl``)."""
+def read_records(run_dir, live: bool = False) -> list:
+    """Progress records of a run (``progress.jsonl``).
+
+    ``live``: the run may still be writing, so a last line that is not yet whole JSON is left out
+    (any other bad line still raises).
+    """
     path = Path(run_dir) / "progress.jsonl"
     if not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    lines = [line for line in path.read_text().splitlines() if line.strip()]
+    if live and lines:
+        try:
+            json.loads(lines[-1])
+        except json.JSONDecodeError:
+            lines.pop()
+    return [json.loads(line) for line in lines]
 
 
 def job_wall_s(records: list) -> float | None:
