@@ -433,7 +433,7 @@ def composition(bodies_npz: Path) -> dict:
 
 def composition_rows(run_dirs) -> list[dict]:
     """Per run directory and seed: the specimen's composition and its Condition I beam's loads and breakage."""
-    from pavedem.workflows.bending import read_bending
+    from pavedem.workflows.bending import read_bending, read_stage_rows
 
     rows = []
     for run_dir in map(Path, run_dirs):
@@ -443,21 +443,51 @@ def composition_rows(run_dirs) -> list[dict]:
             if not bodies.is_file():
                 continue
             row = {"run": run_dir.name, "seed": int(seed_dir.name.split("-")[1]), **composition(bodies)}
-            if (cond_dir / "stages.csv").is_file():
+            if _ended(cond_dir):
                 cond = read_bending(cond_dir)
-                loads = cond["stages"]["load_n"]
-                travel = cond["stages"]["roller_travel_m"]
+                stages = cond["stages"]
+                row["bonds_broken_pct"] = float(cond["summary"]["laws"]["breakage"]["total_pct"])
+            else:  # cut off or still running: its finished stages (the breakage count comes at the end)
+                stages = read_stage_rows(cond_dir)
+            if len(stages.get("load_n", ())):
+                loads, travel = stages["load_n"], stages["roller_travel_m"]
                 row["load_n_stage_1"] = float(loads[0])
                 row["stage_1_travel_mm"] = float(travel[0]) * 1e3
                 row["load_n_last_stage"] = float(loads[-1])
                 row["last_travel_mm"] = float(travel[-1]) * 1e3
-                row["bonds_broken_pct"] = float(cond["summary"]["laws"]["breakage"]["total_pct"])
             rows.append(row)
     return rows
 
 
+def _with_earlier_composition(path: Path, fresh: list[dict]) -> list[dict]:
+    """The rows of an earlier ``composition.csv`` with each (run, seed) in ``fresh`` replaced by its new
+    row, then the new ones: run directories do not outlive their machine, the committed table does."""
+    if not path.is_file():
+        return fresh
+    new = {(r["run"], r["seed"]): r for r in fresh}
+    rows = []
+    with open(path, newline="") as f:
+        for raw in csv.DictReader(f):
+            key = (raw["run"], int(raw["seed"]))
+            if key in new:
+                rows.append(new.pop(key))
+                continue
+            row = {}
+            for name, value in raw.items():
+                if value in ("", None):
+                    continue  # not measured for this row (a run cut off before its first stage)
+                row[name] = value if name == "run" else int(value) if name in _COMPOSITION_INTS else float(value)
+            rows.append(row)
+    return rows + list(new.values())
+
+
+_COMPOSITION_INTS = ("seed", "balls", "aggregates", "contacts")
+
+
 def composition_report(run_dirs, out: Path | None) -> int:
     rows = composition_rows(run_dirs)
+    if out is not None:
+        rows = _with_earlier_composition(out / "composition.csv", rows)
     if not rows:
         print("no specimens (seed-*/specimen/bodies.npz) under the given run directories", file=sys.stderr)
         return 1

@@ -102,3 +102,32 @@ def test_a_condition_one_cut_off_is_read_to_its_last_finished_stage(tmp_path):
     # no finished stage yet: nothing to report
     (step / "progress.jsonl").write_text(json.dumps({"kind": "stage", "name": "load"}) + "\n")
     assert mod.collect_condition_i_only(tmp_path) == []
+
+
+def test_composition_keeps_the_rows_of_runs_no_longer_on_the_machine(tmp_path):
+    mod = _module()
+    path = tmp_path / "composition.csv"
+    old = [
+        {"run": "lattice-cubic-4mm", "seed": 1, "balls": 6912, "share_interior": 0.029, "load_n_stage_1": 532.6},
+        {"run": "lattice-cubic-1.5mm", "seed": 1, "balls": 139044, "share_interior": 0.125, "load_n_stage_1": ""},
+    ]
+    mod._write_csv(path, old)
+    fresh = [
+        {"run": "lattice-cubic-1.5mm", "seed": 1, "balls": 139044, "share_interior": 0.125, "load_n_stage_1": 700.0},
+        {"run": "lattice-cubic-1.5mm", "seed": 2, "balls": 139050, "share_interior": 0.124},
+    ]
+    rows = mod._with_earlier_composition(path, fresh)
+    assert [(r["run"], r["seed"]) for r in rows] == [
+        ("lattice-cubic-4mm", 1),
+        ("lattice-cubic-1.5mm", 1),
+        ("lattice-cubic-1.5mm", 2),
+    ]
+    assert rows[0] == {
+        "run": "lattice-cubic-4mm",
+        "seed": 1,
+        "balls": 6912,
+        "share_interior": 0.029,
+        "load_n_stage_1": 532.6,
+    }
+    assert rows[1]["load_n_stage_1"] == 700.0  # the new measurement replaces the empty one
+    assert mod._with_earlier_composition(tmp_path / "none.csv", fresh) == fresh
