@@ -319,6 +319,24 @@ def _sensor_substepping(sensor_params: dict) -> dict:
 _CSV_INTS = ("seed", "particles_condition_I", "particles_condition_II", "steps_condition_I")
 
 
+def _typed(raw: dict, texts, ints, bools=()) -> dict:
+    """A row read back from one of the report's CSV files: text, int, bool (True/False) or float
+    columns; an empty cell (a column this row's report did not have) is left out."""
+    row = {}
+    for key, value in raw.items():
+        if value in ("", None):
+            continue
+        if key in texts:
+            row[key] = value
+        elif key in bools:
+            row[key] = value == "True"
+        elif key in ints:
+            row[key] = int(value)
+        else:
+            row[key] = float(value)
+    return row
+
+
 def kept_rows(path: Path, fresh: list[dict]) -> list[dict]:
     """Rows of an earlier report's ``seeds.csv`` whose (config, seed) is not among ``fresh``.
 
@@ -335,17 +353,7 @@ def kept_rows(path: Path, fresh: list[dict]) -> list[dict]:
                 continue
             # rows reported before 2026-12-24 carry no sensor sub-stepping: they ran with the former one
             row = _sensor_substepping({})
-            for key, value in raw.items():
-                if value in ("", None):
-                    continue  # a column this row's report did not have
-                if key in ("config", "lattice", "sensor_stable_step"):
-                    row[key] = value
-                elif key == "quasi_static":
-                    row[key] = value == "True"
-                elif key in _CSV_INTS:
-                    row[key] = int(value)
-                else:
-                    row[key] = float(value)
+            row.update(_typed(raw, ("config", "lattice", "sensor_stable_step"), _CSV_INTS, ("quasi_static",)))
             kept.append(row)
     return kept
 
@@ -472,12 +480,7 @@ def _with_earlier_composition(path: Path, fresh: list[dict]) -> list[dict]:
             if key in new:
                 rows.append(new.pop(key))
                 continue
-            row = {}
-            for name, value in raw.items():
-                if value in ("", None):
-                    continue  # not measured for this row (a run cut off before its first stage)
-                row[name] = value if name == "run" else int(value) if name in _COMPOSITION_INTS else float(value)
-            rows.append(row)
+            rows.append(_typed(raw, ("run",), _COMPOSITION_INTS))  # empty: not measured (cut off before stage 1)
     return rows + list(new.values())
 
 
